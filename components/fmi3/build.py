@@ -1,0 +1,161 @@
+"""Compile a component into an FMI 3.0 Co-Simulation FMU, cached by a hash of everything that goes in."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import fmpy
+
+from components.fmi3.model_description import DefaultExperiment, model_description_xml, variables_header
+from components.fmi3.variables import Variable, number_variables
+from cosim.errors import BuildError
+
+SHELL_DIR = Path(__file__).parent / "c"
+FMI3_HEADERS_DIR = Path(fmpy.__file__).parent / "c-code"
+PLATFORM = "x86_64-linux"
+#: Bumped when the packaging itself changes, so old cached FMUs are rebuilt.
+PACKAGING_VERSION = "1"
+
+
+def repository_root() -> Path:
+    """The project folder (parent of components/)."""
+    return Path(__file__).resolve().parents[2]
+
+
+def fmu_directory() -> Path:
+    """Where built FMUs go: $HEXAPOD_FMU_DIR or <repository>/fmus."""
+    return Path(os.environ.get("HEXAPOD_FMU_DIR", repository_root() / "fmus"))
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """Everything needed to build one component's FMU.
+
+    `generate` returns files written next to the sources before compiling (e.g. CasADi C code);
+    its output takes part in the hash, so a change in the equations rebuilds the FMU.
+    """
+
+    identifier: str
+    description: str
+    variables: tuple[Variable, ...]
+    sources: tuple[Path, ...]
+    generate: Callable[[], Mapping[str, str]] = field(default=lambda: {})
+    resources: Mapping[str, Path] = field(default_factory=dict)
+    experiment: DefaultExperiment = DefaultExperiment()
+    fixed_internal_step_s: float | None = None
+    compiler: str = "gcc"
+    compile_flags: tuple[str, ...] = ("-O2", "-std=c99", "-fPIC", "-Wall")
+    link_flags: tuple[str, ...] = ("-lm",)
+
+    def numbered_variables(self) -> tuple[Variable, ...]:
+        return number_variables(self.variables)
+
+
+@dataclass(frozen=True)
+class BuildResult:
+    path: Path
+    token: str
+    rebuilt: bool
+
+
+def _compiler_version(compiler: str) -> str:
+    try:
+        return subprocess.run([compiler, "--version"], capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as error:
+        raise BuildError("?", "compiler check", f"'{compiler}' is not usable: {error}") from error
+
+
+def _inputs(spec: ModelSpec) -> tuple[dict[str, str], dict[str, bytes]]:
+    """Generated text files and the bytes of every source that goes into the build."""
+    generated = dict(spec.generate())
+    files: dict[str, bytes] = {}
+    for path in (SHELL_DIR / "fmi3_shell.c", SHELL_DIR / "fmi3_shell.h", *spec.sources):
+        files[path.name] = path.read_bytes()
+    for name, path in sorted(spec.resources.items()):
+        files[f"resources/{name}"] = path.read_bytes()
+    return generated, files
+
+
+def build_token(spec: ModelSpec, generated: Mapping[str, str], files: Mapping[str, bytes]) -> str:
+    """instantiationToken: a UUID derived from the hash of every build input."""
+    digest = hashlib.sha256()
+    for part in (PACKAGING_VERSION, spec.identifier, spec.description, repr(spec.numbered_variables()),
+                 repr(spec.experiment), repr(spec.fixed_internal_step_s), spec.compiler,
+                 _compiler_version(spec.compiler), repr(spec.compile_flags), repr(spec.link_flags)):
+        digest.update(part.encode())
+    for name in sorted(generated):
+        digest.update(name.encode() + generated[name].encode())
+    for name in sorted(files):
+        digest.update(name.encode() + files[name])
+    return "{" + str(uuid.UUID(bytes=digest.digest()[:16])) + "}"
+
+
+def cached_token(fmu_path: Path) -> str | None:
+    """The instantiationToken of an existing FMU, or None if there is no readable one."""
+    try:
+        return fmpy.read_model_description(str(fmu_path)).instantiationToken
+    except Exception:  # noqa: BLE001 - any unreadable file means "rebuild"
+        return None
+
+
+def build_fmu(spec: ModelSpec, force: bool = False, out_dir: Path | None = None,
+              progress: Callable[[str], None] | None = None) -> BuildResult:
+    """Build `<out_dir>/<identifier>.fmu` unless an FMU with the same token is already there."""
+    out_dir = out_dir or fmu_directory()
+    fmu_path = out_dir / f"{spec.identifier}.fmu"
+    generated, files = _inputs(spec)
+    token = build_token(spec, generated, files)
+    if not force and cached_token(fmu_path) == token:
+        return BuildResult(fmu_path, token, rebuilt=False)
+    if progress:
+        progress(f"building {fmu_path.name}")
+    variables = spec.numbered_variables()
+    with tempfile.TemporaryDirectory(prefix=f"fmu-{spec.identifier}-") as tmp:
+        work = Path(tmp)
+        for name, text in generated.items():
+            (work / name).write_text(text)
+        (work / "model_variables.h").write_text(variables_header(spec.identifier, token, variables))
+        library = work / f"{spec.identifier}.so"
+        _compile(spec, work, library)
+        description = model_description_xml(spec.identifier, spec.description, token, variables,
+                                            spec.experiment, spec.fixed_internal_step_s)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        partial = fmu_path.with_suffix(".fmu.partial")
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+            archive.writestr("modelDescription.xml", description)
+            archive.write(library, f"binaries/{PLATFORM}/{spec.identifier}.so")
+            for name, path in spec.resources.items():
+                archive.write(path, f"resources/{name}")
+            for name in sorted(generated):
+                archive.write(work / name, f"sources/{name}")
+            for source in (SHELL_DIR / "fmi3_shell.c", SHELL_DIR / "fmi3_shell.h", *spec.sources):
+                archive.write(source, f"sources/{source.name}")
+            archive.write(work / "model_variables.h", "sources/model_variables.h")
+        os.replace(partial, fmu_path)
+    return BuildResult(fmu_path, token, rebuilt=True)
+
+
+def _compile(spec: ModelSpec, work: Path, library: Path) -> None:
+    source_dirs = sorted({str(p.parent) for p in spec.sources})
+    includes = ["-I", str(work), "-I", str(SHELL_DIR), "-I", str(FMI3_HEADERS_DIR)]
+    for directory in source_dirs:
+        includes += ["-I", directory]
+    generated_sources = [str(work / n) for n in sorted(os.listdir(work)) if n.endswith((".c", ".cpp"))]
+    sources = [str(SHELL_DIR / "fmi3_shell.c"), *map(str, spec.sources), *generated_sources]
+    command = [spec.compiler, *spec.compile_flags, "-shared", "-fvisibility=default", *includes,
+               *[s for s in sources if s.endswith((".c", ".cpp", ".cc"))], "-o", str(library),
+               "-Wl,--no-undefined", *spec.link_flags]
+    if shutil.which(spec.compiler) is None:
+        raise BuildError(spec.identifier, "compile", f"compiler '{spec.compiler}' not found on PATH")
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise BuildError(spec.identifier, "compile", f"{' '.join(command)}\n{result.stderr[-4000:]}")

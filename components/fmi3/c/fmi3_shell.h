@@ -1,0 +1,81 @@
+/* Shared FMI 3.0 Co-Simulation shell.
+ *
+ * A component provides:
+ *   - "model_variables.h" (generated from its Python variable table): the struct
+ *     ModelVariables, the table MODEL_VARIABLE_INFO[], MODEL_IDENTIFIER, MODEL_TOKEN and
+ *     model_variables_set_start();
+ *   - "model_internal.h": the POD struct ModelInternal with its private state;
+ *   - model_exit_initialization() and model_do_step() (below).
+ * Everything else of the FMI 3.0 API lives in fmi3_shell.c, once for all components.
+ */
+#ifndef FMI3_SHELL_H
+#define FMI3_SHELL_H
+
+#include <stddef.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "fmi3Functions.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum { VAR_FLOAT64 = 0, VAR_INT32 = 1, VAR_BOOLEAN = 2 } VariableType;
+typedef enum { CAUS_PARAMETER = 0, CAUS_INPUT = 1, CAUS_OUTPUT = 2, CAUS_LOCAL = 3, CAUS_INDEPENDENT = 4 } Causality;
+typedef enum { VARY_FIXED = 0, VARY_TUNABLE = 1, VARY_DISCRETE = 2, VARY_CONTINUOUS = 3 } Variability;
+
+typedef struct {
+    fmi3ValueReference vr;
+    const char *name;
+    VariableType type;
+    Causality causality;
+    Variability variability;
+    size_t offset;   /* offsetof(ModelVariables, field) */
+    size_t count;    /* number of scalar elements (1 for scalars) */
+    bool has_min;
+    double min;
+    bool has_max;
+    double max;
+} VariableInfo;
+
+#include "model_variables.h"
+#include "model_internal.h"
+
+/* The whole restorable state of an instance: copied by get/set FMU state. */
+typedef struct {
+    ModelVariables var;
+    ModelInternal internal;
+    double time;
+} ModelData;
+
+typedef enum {
+    MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEP, MODE_TERMINATED, MODE_ERROR
+} InstanceMode;
+
+typedef struct {
+    ModelData data;
+    char *instance_name;
+    char *resource_path;
+    fmi3InstanceEnvironment environment;
+    fmi3LogMessageCallback log_message;
+    bool logging_on;
+    InstanceMode mode;
+    double start_time;
+} Instance;
+
+/* Log a message through the importer's callback (printf-style). */
+void shell_log(const Instance *inst, fmi3Status status, const char *category, const char *fmt, ...);
+
+/* Implemented by the component. */
+/* Validate parameters, compute the initial internal state and the outputs at start_time. */
+fmi3Status model_exit_initialization(Instance *inst);
+/* Advance from inst->data.time by step_s and update the outputs. Must not change time. */
+fmi3Status model_do_step(Instance *inst, double step_s);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

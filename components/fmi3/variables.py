@@ -1,0 +1,94 @@
+"""One declaration per FMU variable; the model description and the C header derive from it."""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Literal
+
+VariableTypeName = Literal["Float64", "Int32", "Boolean"]
+CausalityName = Literal["parameter", "input", "output", "local"]
+VariabilityName = Literal["fixed", "tunable", "discrete", "continuous"]
+StartValue = float | int | bool | tuple[float, ...] | tuple[int, ...] | tuple[bool, ...]
+
+_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+#: SI base-unit exponents of every unit a component may use (FMI 3.0 <BaseUnit>).
+UNITS: dict[str, dict[str, int]] = {
+    "s": {"s": 1},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "kg": {"kg": 1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "N/m": {"kg": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "W": {"kg": 1, "m": 2, "s": -3},
+    "J": {"kg": 1, "m": 2, "s": -2},
+}
+
+_C_TYPES = {"Float64": "double", "Int32": "int32_t", "Boolean": "bool"}
+
+
+@dataclass(frozen=True)
+class Variable:
+    """An FMU variable: name, causality, variability, unit, start value, shape and bounds."""
+
+    name: str
+    type: VariableTypeName
+    causality: CausalityName
+    variability: VariabilityName
+    description: str
+    unit: str | None = None
+    start: StartValue | None = None
+    shape: tuple[int, ...] = ()
+    min: float | None = None
+    max: float | None = None
+    value_reference: int = field(default=-1, compare=False)
+
+    def __post_init__(self) -> None:
+        if not _IDENTIFIER.match(self.name):
+            raise ValueError(f"variable name '{self.name}' is not a C identifier")
+        if self.unit is not None and self.unit not in UNITS:
+            raise ValueError(f"variable '{self.name}': unit '{self.unit}' is not in UNITS")
+        if self.causality in ("parameter", "input") and self.start is None:
+            raise ValueError(f"variable '{self.name}' ({self.causality}) needs a start value")
+        if self.causality == "output" and self.start is not None:
+            raise ValueError(f"output '{self.name}' is calculated and takes no start value")
+        if self.shape and self.start is not None:
+            if not isinstance(self.start, tuple) or len(self.start) != self.count:
+                raise ValueError(f"array '{self.name}' needs {self.count} start values")
+
+    @property
+    def count(self) -> int:
+        """Number of scalar elements."""
+        return math.prod(self.shape) if self.shape else 1
+
+    @property
+    def c_type(self) -> str:
+        return _C_TYPES[self.type]
+
+    def start_values(self) -> list[float | int | bool]:
+        """The start value(s) flattened; zeros for variables without one."""
+        if self.start is None:
+            return [False if self.type == "Boolean" else 0] * self.count
+        if isinstance(self.start, tuple):
+            return list(self.start)
+        return [self.start] * self.count
+
+
+def number_variables(variables: list[Variable] | tuple[Variable, ...]) -> tuple[Variable, ...]:
+    """Assign value references 1, 2, ... in declaration order (0 is the independent time)."""
+    names = [v.name for v in variables]
+    duplicates = {n for n in names if names.count(n) > 1}
+    if duplicates or "time" in names:
+        raise ValueError(f"duplicate or reserved variable names: {sorted(duplicates | ({'time'} & set(names)))}")
+    numbered = []
+    for index, variable in enumerate(variables, start=1):
+        numbered.append(Variable(**{**variable.__dict__, "value_reference": index}))
+    return tuple(numbered)

@@ -1,0 +1,50 @@
+"""The project's exceptions: one base, specific subclasses that say what went wrong and where."""
+
+from __future__ import annotations
+
+
+class HexapodError(Exception):
+    """Base of every error this project raises on purpose."""
+
+
+class BuildError(HexapodError):
+    """An FMU could not be generated, compiled or packaged."""
+
+    def __init__(self, component: str, stage: str, detail: str) -> None:
+        super().__init__(f"building '{component}' failed at {stage}: {detail}")
+        self.component = component
+        self.stage = stage
+        self.detail = detail
+
+
+class FmuCallError(HexapodError):
+    """An FMI function returned Discard, Error or Fatal."""
+
+    STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal")
+
+    def __init__(self, instance: str, function: str, status: int, time_s: float | None,
+                 messages: list[str]) -> None:
+        status_name = self.STATUS_NAMES[status] if 0 <= status < 5 else f"status {status}"
+        where = f" at t = {time_s:.6g} s" if time_s is not None else ""
+        detail = ("; FMU said: " + " | ".join(messages[-3:])) if messages else ""
+        super().__init__(f"{instance}: {function} returned {status_name}{where}{detail}")
+        self.instance = instance
+        self.function = function
+        self.status = status
+        self.time_s = time_s
+        self.messages = messages
+
+
+class UnknownVariableError(HexapodError):
+    """A variable name that the FMU does not declare."""
+
+    def __init__(self, instance: str, name: str, known: list[str]) -> None:
+        super().__init__(f"{instance} has no variable '{name}'; it has: {', '.join(sorted(known))}")
+
+
+class InstabilityError(HexapodError):
+    """A simulation left its valid region (NaN, divergence)."""
+
+
+class VerificationError(HexapodError):
+    """A verification could not be carried out (not: a check that failed)."""

@@ -1,0 +1,188 @@
+"""One FMI 3.0 Co-Simulation instance, addressed by variable name (numpy arrays for arrays).
+
+This is the only place where Python talks FMI: the master, the verification and the tests use it.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3Int32, fmi3ValueReference
+
+from cosim.errors import FmuCallError, UnknownVariableError
+
+
+@dataclass(frozen=True)
+class VariableRef:
+    name: str
+    value_reference: int
+    type: str
+    causality: str
+    variability: str
+    count: int
+    unit: str | None
+    start: str | None
+    is_array: bool
+
+
+_CTYPES = {"Float64": fmi3Float64, "Int32": fmi3Int32, "Boolean": fmi3Boolean}
+
+
+def _variable_refs(fmu_path: Path) -> tuple[dict[str, VariableRef], object]:
+    description = read_model_description(str(fmu_path))
+    refs = {}
+    for v in description.modelVariables:
+        count = 1
+        for dimension in v.dimensions or []:
+            count *= int(dimension.start)
+        refs[v.name] = VariableRef(v.name, v.valueReference, v.type, v.causality, v.variability, count,
+                                   v.unit if v.type == "Float64" else None, v.start, bool(v.dimensions))
+    return refs, description
+
+
+class FmuInstance:
+    """An instantiated FMU. `get`/`set` by name; raises FmuCallError with the FMU's log messages."""
+
+    def __init__(self, fmu_path: Path | str, instance_name: str | None = None, logging_on: bool = False) -> None:
+        self.path = Path(fmu_path)
+        self.refs, self.description = _variable_refs(self.path)
+        self.name = instance_name or self.description.coSimulation.modelIdentifier
+        self.messages: list[str] = []
+        self._unzip_dir = extract(str(self.path), tempfile.mkdtemp(prefix=f"fmu-{self.name}-"))
+        self._fmu = FMU3Slave(guid=self.description.instantiationToken, unzipDirectory=self._unzip_dir,
+                              modelIdentifier=self.description.coSimulation.modelIdentifier,
+                              instanceName=self.name)
+        self._call("fmi3InstantiateCoSimulation", lambda: self._fmu.instantiate(
+            loggingOn=logging_on, logMessage=self._log_callback))
+        if not self._fmu.component:
+            raise FmuCallError(self.name, "fmi3InstantiateCoSimulation", 3, None, self.messages)
+        self.time_s = 0.0
+
+    # ------------------------------------------------------------------ plumbing
+
+    def _log_callback(self, environment, status, category, message) -> None:  # noqa: ANN001 - ctypes
+        self.messages.append(f"[{category.decode() if category else ''}] {message.decode() if message else ''}")
+        del self.messages[:-50]
+
+    def _call(self, function: str, thunk):  # noqa: ANN001, ANN202 - small internal helper
+        self.messages.clear()
+        try:
+            return thunk()
+        except FMICallException as error:
+            raise FmuCallError(self.name, function, error.status, self.time_s, list(self.messages)) from None
+
+    def _ref(self, name: str) -> VariableRef:
+        try:
+            return self.refs[name]
+        except KeyError:
+            raise UnknownVariableError(self.name, name, list(self.refs)) from None
+
+    # ------------------------------------------------------------------ life cycle
+
+    def initialize(self, start_time_s: float = 0.0, parameters: dict[str, object] | None = None) -> None:
+        """Enter initialization, set `parameters` (name -> value), exit initialization."""
+        self._call("fmi3EnterInitializationMode",
+                   lambda: self._fmu.enterInitializationMode(startTime=start_time_s))
+        self.time_s = start_time_s
+        for name, value in (parameters or {}).items():
+            self.set(name, value)
+        self._call("fmi3ExitInitializationMode", self._fmu.exitInitializationMode)
+
+    def do_step(self, step_s: float) -> None:
+        """Advance from the current time by step_s."""
+        self._call("fmi3DoStep", lambda: self._fmu.doStep(self.time_s, step_s))
+        self.time_s += step_s
+
+    def do_step_to(self, time_s: float) -> None:
+        """Advance to exactly time_s (the caller computes it as t0 + n*h)."""
+        self._call("fmi3DoStep", lambda: self._fmu.doStep(self.time_s, time_s - self.time_s))
+        self.time_s = time_s
+
+    def reset(self) -> None:
+        self._call("fmi3Reset", self._fmu.reset)
+        self.time_s = 0.0
+
+    def terminate(self) -> None:
+        self._call("fmi3Terminate", self._fmu.terminate)
+
+    def close(self) -> None:
+        """Terminate (if possible), free the instance and delete the unpacked FMU."""
+        if self._fmu is None:
+            return
+        try:
+            self._fmu.terminate()
+        except FMICallException:
+            pass
+        self._fmu.freeInstance()
+        self._fmu = None
+        shutil.rmtree(self._unzip_dir, ignore_errors=True)
+
+    def __enter__(self) -> FmuInstance:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ values
+
+    def _buffer(self, names: tuple[str, ...]) -> tuple[object, object, int, str]:
+        refs = [self._ref(n) for n in names]
+        types = {r.type for r in refs}
+        if len(types) != 1:
+            raise ValueError(f"variables {names} mix types {types}")
+        type_name = types.pop()
+        total = sum(r.count for r in refs)
+        vrs = (fmi3ValueReference * len(refs))(*[r.value_reference for r in refs])
+        values = (_CTYPES[type_name] * total)()
+        return vrs, values, total, type_name
+
+    def get(self, name: str) -> np.ndarray | float | int | bool:
+        """Value of one variable: a scalar, or a 1-D numpy array for an array variable."""
+        ref = self._ref(name)
+        vrs, values, total, type_name = self._buffer((name,))
+        getter = getattr(self._fmu, f"fmi3Get{type_name}")
+        self._call(f"fmi3Get{type_name}", lambda: getter(self._fmu.component, vrs, 1, values, total))
+        array = np.ctypeslib.as_array(values).copy()
+        if type_name == "Boolean":
+            array = array.astype(bool)
+        return array if ref.is_array else array[0].item()
+
+    def set(self, name: str, value: object) -> None:
+        """Set one variable from a scalar or an array-like of its size."""
+        ref = self._ref(name)
+        flat = np.atleast_1d(np.asarray(value)).ravel()
+        if flat.size != ref.count:
+            raise ValueError(f"{self.name}.{name} holds {ref.count} values, got {flat.size}")
+        vrs, values, total, type_name = self._buffer((name,))
+        for i, item in enumerate(flat):
+            values[i] = bool(item) if type_name == "Boolean" else (int(item) if type_name == "Int32" else float(item))
+        setter = getattr(self._fmu, f"fmi3Set{type_name}")
+        self._call(f"fmi3Set{type_name}", lambda: setter(self._fmu.component, vrs, 1, values, total))
+
+    def variables(self, causality: str | None = None) -> Iterable[VariableRef]:
+        return [r for r in self.refs.values() if causality is None or r.causality == causality]
+
+    # ------------------------------------------------------------------ FMU state
+
+    def get_state(self) -> bytes:
+        """The FMU state, serialized (with the time it belongs to kept by the caller)."""
+        state = self._call("fmi3GetFMUState", self._fmu.getFMUState)
+        try:
+            return bytes(self._call("fmi3SerializeFMUState", lambda: self._fmu.serializeFMUState(state)))
+        finally:
+            self._fmu.freeFMUState(state)
+
+    def set_state(self, serialized: bytes, time_s: float) -> None:
+        state = self._call("fmi3DeserializeFMUState", lambda: self._fmu.deserializeFMUState(serialized))
+        try:
+            self._call("fmi3SetFMUState", lambda: self._fmu.setFMUState(state))
+        finally:
+            self._fmu.freeFMUState(state)
+        self.time_s = time_s
