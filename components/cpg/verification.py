@@ -1,0 +1,335 @@
+"""`hexapod verify cpg`: the paper's CPG equations against CasADi analysis and the generated FMU."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from components.cpg import analysis, fmu
+from components.cpg.equations import (
+    COEFFICIENT_OFFSETS,
+    N_NETWORK_STATES,
+    CpgParameters,
+    casadi_functions,
+    numeric_coefficients,
+    numeric_pattern,
+)
+from components.cpg.gaits import GAIT_BY_NAME, GAITS, TOPOLOGIES, table4_consistency
+from components.verification import Check
+from cosim.fmu import FmuInstance
+
+PHASE_TOLERANCE_DEG = 1.0          # issue #2, check 4
+TRAJECTORY_TOLERANCE = 1e-9        # issue #2, check 5
+ONE_OSCILLATOR_TOLERANCE = 1e-6    # issue #2, check 2
+MULTIPLIER_TOLERANCE = 1e-6        # issue #2, checks 2 and 3
+LOCKING_DURATION_S = 400.0         # > 7 time constants of the slowest limb mode (~52 s, Floquet)
+BASIN_DURATION_S = 200.0           # > 15 time constants of the body ring's slowest mode (10 s)
+BASIN_MATCH_DEG = 5.0
+
+
+def wrap_deg(angle_deg: np.ndarray | float) -> np.ndarray | float:
+    return (np.asarray(angle_deg) + 180.0) % 360.0 - 180.0
+
+
+def oscillator_phases_deg(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(18,) phases psi = atan2(y, x) in degrees."""
+    return np.degrees(np.arctan2(y, x))
+
+
+def phase_errors_deg(x: np.ndarray, y: np.ndarray, gait: str, phi_hk_rad: float,
+                     phi_ka_rad: float = math.pi) -> dict[str, float]:
+    """Largest deviation of hip, hip-knee and knee-ankle phase differences from the pattern."""
+    psi = oscillator_phases_deg(x, y)
+    hips, knees, ankles = psi[0::3], psi[1::3], psi[2::3]
+    table = np.array(GAIT_BY_NAME[gait].hip_phase_deg, dtype=float)
+    hip = wrap_deg((hips - hips[0]) - (table - table[0]))
+    knee = wrap_deg(knees - hips - math.degrees(phi_hk_rad))
+    ankle = wrap_deg(ankles - knees - math.degrees(phi_ka_rad))
+    return {"hip": float(np.max(np.abs(hip))), "hip_knee": float(np.max(np.abs(knee))),
+            "knee_ankle": float(np.max(np.abs(ankle)))}
+
+
+def _fmu_run(fmu_path: Path, parameters: dict[str, object], duration_s: float,
+             instance: FmuInstance | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Run the FMU for duration_s in 10 s communication steps; (x, y) at the end."""
+    own = instance is None
+    instance = instance or FmuInstance(fmu_path, "cpg_verify")
+    try:
+        if not own:
+            instance.reset()
+        instance.initialize(0.0, parameters)
+        steps = int(round(duration_s / 10.0))
+        for n in range(1, steps + 1):
+            instance.do_step_to(n * 10.0)
+        return instance.get("x"), instance.get("y")
+    finally:
+        if own:
+            instance.close()
+
+
+def _perturbed_pattern(params: CpgParameters, rng: np.random.Generator, phase_sd_deg: float) -> np.ndarray:
+    z = numeric_pattern(params)[:N_NETWORK_STATES]
+    x, y = z[0::2], z[1::2]
+    radius = np.hypot(x, y) * rng.uniform(0.8, 1.2, x.size)
+    phase = np.arctan2(y, x) + np.radians(rng.normal(0.0, phase_sd_deg, x.size))
+    out = np.empty(N_NETWORK_STATES)
+    out[0::2], out[1::2] = radius * np.cos(phase), radius * np.sin(phase)
+    return out
+
+
+# ----------------------------------------------------------------------------- the checks
+
+
+def check_printed_oscillator() -> Iterator[Check]:
+    p = CpgParameters()
+    printed = analysis.oscillator_rhs(1.0, p.alpha, p.beta, p.omega_rad_per_s, printed=True)
+    corrected = analysis.oscillator_rhs(1.0, p.alpha, p.beta, p.omega_rad_per_s)
+    printed_eig = analysis.jacobian_eigenvalues_at_origin(printed)
+    corrected_eig = analysis.jacobian_eigenvalues_at_origin(corrected)
+    end = analysis.simulate(printed, np.array([0.5, 0.1]), 5.0)[-1]
+    speed = float(np.linalg.norm(np.array(printed(end), dtype=float)))
+    real = bool(np.all(np.abs(printed_eig.imag) < 1e-12))
+    yield Check("eq. (7) as printed: linearisation at origin", _eig(printed_eig),
+                "real pair alpha*mu^2 +- omega (no rotation)", "DESIGN.md; paper eq. (7)",
+                real and np.allclose(sorted(printed_eig.real), [p.alpha - p.omega_rad_per_s,
+                                                                 p.alpha + p.omega_rad_per_s]),
+                {"eigenvalues_real": printed_eig.real.tolist(), "eigenvalues_imag": printed_eig.imag.tolist()})
+    yield Check("eq. (7) as printed: no limit cycle", f"from (0.5, 0.1) stops at ({end[0]:.4f}, {end[1]:.4f}), "
+                f"|f| = {speed:.1e}", "|f| < 1e-6: trajectory ends on an equilibrium",
+                "DESIGN.md", speed < 1e-6, {"end_state": end.tolist(), "speed": speed})
+    expected = np.array([p.alpha + 1j * p.omega_rad_per_s, p.alpha - 1j * p.omega_rad_per_s])
+    error = float(np.max(np.abs(np.sort_complex(corrected_eig) - np.sort_complex(expected))))
+    yield Check("eq. (7) corrected: linearisation at origin", _eig(corrected_eig),
+                "alpha*mu^2 +- i omega within 1e-9", "Hopf normal form", error < 1e-9,
+                {"error": error})
+
+
+def _eig(values: np.ndarray) -> str:
+    return ", ".join(f"{v.real:.4g}{v.imag:+.4g}i" if abs(v.imag) > 1e-12 else f"{v.real:.4g}" for v in values)
+
+
+def check_one_oscillator() -> Iterator[Check]:
+    p = CpgParameters()
+    for mu in (p.mu_body, p.mu):
+        rhs = analysis.oscillator_rhs(mu, p.alpha, p.beta, p.omega_rad_per_s)
+        orbit = analysis.find_periodic_orbit(rhs, np.array([1.3 * mu, 0.0]), 1.9, phase_index=1)
+        radius = float(np.hypot(*orbit.state0))
+        period_error = abs(orbit.period_s - 2 * math.pi / p.omega_rad_per_s)
+        yield Check(f"one oscillator (mu = {mu:g}): amplitude", f"{radius:.12f}", f"mu within {ONE_OSCILLATOR_TOLERANCE:g}",
+                    "Hopf limit cycle radius mu", abs(radius - mu) < ONE_OSCILLATOR_TOLERANCE,
+                    {"amplitude": radius, "mu": mu})
+        yield Check(f"one oscillator (mu = {mu:g}): period", f"{orbit.period_s:.12f} s",
+                    f"2 pi / omega = {2 * math.pi / p.omega_rad_per_s:.12f} within {ONE_OSCILLATOR_TOLERANCE:g}",
+                    "Hopf limit cycle", period_error < ONE_OSCILLATOR_TOLERANCE,
+                    {"period_s": orbit.period_s, "error": period_error})
+    soft = analysis.oscillator_rhs(1.0, 1.0, 1.0, p.omega_rad_per_s)
+    orbit = analysis.find_periodic_orbit(soft, np.array([1.5, 0.0]), 1.9, phase_index=1)
+    expected = math.exp(-2 * 1.0 * 1.0 * 2 * math.pi / p.omega_rad_per_s)
+    measured = orbit.largest_other_modulus
+    relative = abs(measured - expected) / expected
+    yield Check("Floquet multiplier, soft oscillator (alpha = 1, mu = 1)", f"{measured:.10f}",
+                f"exp(-2 alpha mu^2 T) = {expected:.10f}, rel. {MULTIPLIER_TOLERANCE:g}",
+                "closed form (validates the shooting/monodromy code)", relative < MULTIPLIER_TOLERANCE,
+                {"multiplier": measured, "expected": expected, "relative_error": relative})
+
+
+def check_network_orbits() -> Iterator[Check]:
+    for gait in GAITS:
+        for topology in TOPOLOGIES:
+            params = CpgParameters(gait=gait.name, topology=topology)
+            orbit = analysis.network_orbit(params)
+            trivial = abs(orbit.trivial_multiplier - 1.0)
+            largest = orbit.largest_other_modulus
+            body = analysis.body_layer_largest_modulus(orbit)
+            yield Check(f"network {gait.name}/{topology}: Floquet multipliers",
+                        f"|m0 - 1| = {trivial:.1e}, max |m| others = {largest:.6f} (body layer {body:.6f}), "
+                        f"T = {orbit.period_s:.6f} s",
+                        f"|m0 - 1| < {MULTIPLIER_TOLERANCE:g}, others < 1", "Floquet theory (36-state shooting)",
+                        trivial < MULTIPLIER_TOLERANCE and largest < 1.0,
+                        {"trivial_error": trivial, "largest_other": largest, "body_layer_largest": body,
+                         "period_s": orbit.period_s,
+                         "moduli": np.abs(orbit.multipliers).tolist()})
+            hip_radius = float(np.mean(np.hypot(orbit.state0[0::6], orbit.state0[1::6])))
+            predicted = phase_reduction_multiplier(params, gait.adjacency(topology), orbit.period_s, hip_radius)
+            relative = abs(body - predicted) / predicted
+            yield Check(f"network {gait.name}/{topology}: body multiplier vs phase reduction",
+                        f"{body:.6f} vs exp(-k lambda2 T / r_hip) = {predicted:.6f}", "rel. 1e-3",
+                        "linear phase theory (graph Laplacian), independent of the shooting", relative < 1e-3,
+                        {"body_layer": body, "predicted": predicted})
+
+
+def phase_reduction_multiplier(params: CpgParameters, adjacency: np.ndarray, period_s: float,
+                               hip_radius: float) -> float:
+    """exp(-k lambda2 T / r_hip): lambda2 the smallest non-zero eigenvalue of the hip graph's Laplacian.
+
+    r_hip is the orbit's hip radius, slightly above mu_body because the coupling pushes outwards.
+    """
+    laplacian = np.diag(adjacency.sum(axis=1)) - adjacency
+    eigenvalues = np.sort(np.linalg.eigvalsh(laplacian))
+    lambda2 = eigenvalues[eigenvalues > 1e-9][0]
+    return math.exp(-params.k_coupling * lambda2 * period_s / hip_radius)
+
+
+def check_unstable_cases() -> Iterator[Check]:
+    params = CpgParameters(k_coupling=-0.1)
+    orbit = analysis.network_orbit(params)
+    yield Check("negative coupling (k = -0.1, tripod) is reported unstable",
+                f"max |m| others = {orbit.largest_other_modulus:.4f} -> {'stable' if orbit.stable else 'unstable'}",
+                "> 1 (the check can fail)", "Floquet theory", not orbit.stable,
+                {"largest_other": orbit.largest_other_modulus})
+    printed = analysis.oscillator_rhs(1.0, 100.0, 100.0, 3.14, printed=True)
+    try:
+        analysis.find_periodic_orbit(printed, np.array([1.0, 0.0]), 2.0, phase_index=1)
+        found = "periodic orbit found"
+    except analysis.NoPeriodicOrbit as reason:
+        found = f"no periodic orbit ({reason})"
+    yield Check("eq. (7) as printed: shooting finds no orbit", found, "no orbit", "DESIGN.md",
+                found.startswith("no periodic orbit"))
+
+
+def check_table4() -> Iterator[Check]:
+    for gait in GAITS:
+        if gait.matrix_turns is None:
+            continue
+        worst = table4_consistency(gait)
+        yield Check(f"Table 4 {gait.name}: theta_mn^ij = theta_m1 - theta_i1", f"max mismatch {worst:g} deg",
+                    "0 deg", "paper Table 4 (both parts)", worst == 0.0, {"max_mismatch_deg": worst})
+    quadruped = CpgParameters(gait="quadruped")
+    p = numeric_coefficients(quadruped)
+    start, size = COEFFICIENT_OFFSETS["body_sin"]
+    p[start:start + size] *= -1.0  # R(+theta_mn^ij) as printed in eq. (9), instead of R(-theta_mn^ij)
+    mirrored = np.array([0, 180, -90, 0, 180, 90], dtype=float)
+    guess = numeric_pattern(replace(quadruped))[:N_NETWORK_STATES].copy()
+    for leg in range(6):
+        for joint, extra in ((0, 0.0), (1, quadruped.phi_hk_rad), (2, quadruped.phi_hk_rad + math.pi)):
+            o = 3 * leg + joint
+            r = np.hypot(guess[2 * o], guess[2 * o + 1])
+            phase = math.radians(mirrored[leg]) + extra
+            guess[2 * o], guess[2 * o + 1] = r * math.cos(phase), r * math.sin(phase)
+    orbit = analysis.find_periodic_orbit(analysis.network_rhs_function(quadruped, p), guess,
+                                         2 * math.pi / quadruped.omega_rad_per_s, phase_index=1)
+    psi = oscillator_phases_deg(orbit.state0[0::2], orbit.state0[1::2])[0::3]
+    leg3 = float(wrap_deg(psi[2] - psi[0]) % 360)
+    yield Check("rotation sign: eq. (9) R(+theta) mirrors the quadruped wave",
+                f"locks leg 3 at {leg3:.1f} deg (stable: {orbit.stable}); ours R(-theta): 90 deg",
+                "Table 4: leg 3 at 90 deg", "DESIGN.md (pick the sign that reproduces Table 4)",
+                abs(leg3 - 270.0) < 1.0 and orbit.stable, {"printed_sign_leg3_deg": leg3})
+
+
+def check_fmu_phase_locking(fmu_path: Path) -> Iterator[Check]:
+    rng = np.random.default_rng(2021)
+    cases = [("tripod", math.pi / 2), ("quadruped", math.pi / 2), ("wave", math.pi / 2), ("tripod", math.pi / 3)]
+    for gait, phi_hk in cases:
+        params = CpgParameters(gait=gait, phi_hk_rad=phi_hk)
+        start = _perturbed_pattern(params, rng, phase_sd_deg=20.0)
+        x, y = _fmu_run(fmu_path, {"gait": GAIT_BY_NAME[gait].index, "phi_hk": phi_hk, "start_on_pattern": False,
+                                   "state_start": start}, LOCKING_DURATION_S)
+        errors = phase_errors_deg(x, y, gait, phi_hk)
+        worst = max(errors.values())
+        yield Check(f"FMU phase locking {gait}, phi_hk = {math.degrees(phi_hk):.0f} deg",
+                    f"hip {errors['hip']:.3f}, hip-knee {errors['hip_knee']:.3f}, knee-ankle "
+                    f"{errors['knee_ankle']:.3f} deg after {LOCKING_DURATION_S:.0f} s (start +-20 deg off)",
+                    f"<= {PHASE_TOLERANCE_DEG:g} deg", "Table 4; Sec. 3.2 (180 deg); phi_hk input",
+                    worst <= PHASE_TOLERANCE_DEG, errors)
+
+
+def check_fmu_against_casadi(fmu_path: Path) -> Iterator[Check]:
+    params = CpgParameters()
+    step = casadi_functions()["cpg_step"]
+    p = numeric_coefficients(params)
+    z = numeric_pattern(params)
+    worst = 0.0
+    with FmuInstance(fmu_path, "cpg_vs_casadi") as instance:
+        instance.initialize(0.0, {})
+        for n in range(1, 1001):
+            instance.do_step_to(n * 0.01)
+            for _ in range(10):
+                z = np.array(step(z, p, fmu.INTEGRATOR_STEP_S), dtype=float).ravel()
+            worst = max(worst, float(np.max(np.abs(instance.get("x") - z[0:N_NETWORK_STATES:2]))),
+                        float(np.max(np.abs(instance.get("y") - z[1:N_NETWORK_STATES:2]))))
+    yield Check("FMU (generated C) vs CasADi reference, 10 s", f"max |dz| = {worst:.2e}",
+                f"<= {TRAJECTORY_TOLERANCE:g}", "same RK4 step, 1 ms", worst <= TRAJECTORY_TOLERANCE,
+                {"max_abs_difference": worst})
+
+
+def basin_share(fmu_path: Path, gait: str, topology: str, samples: int, seed: int) -> float:
+    """Share of random initial states (uniform phases, radii 0.2..1.5 mu) ending on the gait's pattern."""
+    rng = np.random.default_rng(seed)
+    hits = 0
+    with FmuInstance(fmu_path, "cpg_basin") as instance:
+        for _ in range(samples):
+            phase = rng.uniform(-math.pi, math.pi, N_NETWORK_STATES // 2)
+            radius = rng.uniform(0.2, 1.5, N_NETWORK_STATES // 2) * np.tile([1.0, 2.0, 2.0], 6)
+            start = np.empty(N_NETWORK_STATES)
+            start[0::2], start[1::2] = radius * np.cos(phase), radius * np.sin(phase)
+            x, y = _fmu_run(fmu_path, {"gait": GAIT_BY_NAME[gait].index, "topology": TOPOLOGIES.index(topology),
+                                       "start_on_pattern": False, "state_start": start}, BASIN_DURATION_S,
+                            instance=instance)
+            hits += phase_errors_deg(x, y, gait, math.pi / 2)["hip"] < BASIN_MATCH_DEG
+    return hits / samples
+
+
+def check_basins(fmu_path: Path, samples: int) -> Iterator[Check]:
+    for gait in GAITS:
+        for topology in TOPOLOGIES:
+            share = basin_share(fmu_path, gait.name, topology, samples, seed=7)
+            expect_all = topology == "all"
+            yield Check(f"basin {gait.name}/{topology}", f"{share:.0%} of {samples} random starts reach the gait",
+                        ">= 95 %" if expect_all else "reported (a ring has stable twisted states)",
+                        "DESIGN.md (init on the pattern)", share >= 0.95 if expect_all else True,
+                        {"share": share, "samples": samples})
+
+
+def check_gait_transition(fmu_path: Path) -> Iterator[Check]:
+    """Switch tripod -> quadruped (mu 1.5, phi_hk 60 deg) -> wave every 5 s, sampling q_ref each 1 ms."""
+    largest_jump, n, step_s = 0.0, 0, 1e-3
+    with FmuInstance(fmu_path, "cpg_transition") as instance:
+        instance.initialize(0.0, {})
+        previous = instance.get("q_ref")
+        for gait, mu, phi_hk in ((0, 2.0, math.pi / 2), (1, 1.5, math.pi / 3), (2, 2.0, math.pi / 2)):
+            instance.set("gait", gait)
+            instance.set("mu", mu)
+            instance.set("phi_hk", phi_hk)
+            for _ in range(5000):
+                n += 1
+                instance.do_step_to(n * step_s)
+                q_ref = instance.get("q_ref")
+                largest_jump = max(largest_jump, float(np.max(np.abs(q_ref - previous))))
+                previous = q_ref
+        settle_start = instance.time_s
+        for m in range(1, int(LOCKING_DURATION_S / 10.0) + 1):
+            instance.do_step_to(settle_start + m * 10.0)
+        errors = phase_errors_deg(instance.get("x"), instance.get("y"), "wave", math.pi / 2)
+    bound = 0.05
+    yield Check("gait/mu/phi_hk changes: q_ref continuous", f"largest change per 1 ms: {largest_jump:.4f} rad",
+                f"< {bound} rad per ms", "issue #2 (no jumps)", largest_jump < bound,
+                {"largest_jump_rad": largest_jump})
+    worst = max(errors.values())
+    yield Check("tripod -> quadruped -> wave: converges to wave", f"max phase error {worst:.3f} deg after {LOCKING_DURATION_S:.0f} s",
+                f"<= {PHASE_TOLERANCE_DEG:g} deg", "issue #2", worst <= PHASE_TOLERANCE_DEG, errors)
+
+
+def all_checks(fmu_path: Path, basin_samples: int = 40,
+               progress: Callable[[str], None] | None = None) -> list[Check]:
+    """Every CPG check, in the order of issue #2."""
+    groups: list[tuple[str, Callable[[], Iterator[Check]]]] = [
+        ("eq. (7) printed vs corrected", check_printed_oscillator),
+        ("one oscillator", check_one_oscillator),
+        ("network Floquet multipliers", check_network_orbits),
+        ("FMU phase locking", lambda: check_fmu_phase_locking(fmu_path)),
+        ("FMU vs CasADi", lambda: check_fmu_against_casadi(fmu_path)),
+        ("unstable cases", check_unstable_cases),
+        ("Table 4 and rotation sign", check_table4),
+        ("gait transitions", lambda: check_gait_transition(fmu_path)),
+        ("basins of attraction", lambda: check_basins(fmu_path, basin_samples)),
+    ]
+    checks: list[Check] = []
+    for label, group in groups:
+        if progress:
+            progress(label)
+        checks.extend(group())
+    return checks
