@@ -59,10 +59,11 @@ class FmuInstance:
         self._fmu = FMU3Slave(guid=self.description.instantiationToken, unzipDirectory=self._unzip_dir,
                               modelIdentifier=self.description.coSimulation.modelIdentifier,
                               instanceName=self.name)
-        self._call("fmi3InstantiateCoSimulation", lambda: self._fmu.instantiate(
-            loggingOn=logging_on, logMessage=self._log_callback))
-        if not self._fmu.component:
-            raise FmuCallError(self.name, "fmi3InstantiateCoSimulation", 3, None, self.messages)
+        try:
+            self._fmu.instantiate(loggingOn=logging_on, logMessage=self._log_callback)
+        except Exception:  # noqa: BLE001 - fmpy raises a bare Exception when the FMU returns NULL
+            shutil.rmtree(self._unzip_dir, ignore_errors=True)
+            raise FmuCallError(self.name, "fmi3InstantiateCoSimulation", 3, None, list(self.messages)) from None
         self.time_s = 0.0
 
     # ------------------------------------------------------------------ plumbing

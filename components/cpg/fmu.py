@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import casadi as ca
@@ -102,7 +103,8 @@ def layout_header() -> str:
     ]
     for name, (start, _size) in COEFFICIENT_OFFSETS.items():
         lines.append(f"#define P_{name.upper()} {start}")
-    lines.append(f"static const char *const GAIT_NAMES[N_GAITS] = {{{', '.join(chr(34) + g.name + chr(34) for g in GAITS)}}};")
+    names = ", ".join(f'"{g.name}"' for g in GAITS)
+    lines.append(f"static const char *const GAIT_NAMES[N_GAITS] = {{{names}}};")
     lines.append(f"static const double GAIT_DUTY_FACTOR[N_GAITS] = {{{_c_array([g.duty_factor for g in GAITS])}}};")
     lines.append("static const double GAIT_HIP_PHASE_RAD[N_GAITS][6] = {")
     lines += [f"    {{{_c_array(g.hip_phase_rad())}}}," for g in GAITS]
@@ -142,6 +144,6 @@ def spec() -> ModelSpec:
     )
 
 
-def build(force: bool = False, progress=None) -> BuildResult:
+def build(force: bool = False, progress: Callable[[str], None] | None = None) -> BuildResult:
     """Build fmus/cpg.fmu if its sources changed (or if forced)."""
     return build_fmu(spec(), force=force, progress=progress)

@@ -119,7 +119,8 @@ def check_one_oscillator() -> Iterator[Check]:
         orbit = analysis.find_periodic_orbit(rhs, np.array([1.3 * mu, 0.0]), 1.9, phase_index=1)
         radius = float(np.hypot(*orbit.state0))
         period_error = abs(orbit.period_s - 2 * math.pi / p.omega_rad_per_s)
-        yield Check(f"one oscillator (mu = {mu:g}): amplitude", f"{radius:.12f}", f"mu within {ONE_OSCILLATOR_TOLERANCE:g}",
+        yield Check(f"one oscillator (mu = {mu:g}): amplitude", f"{radius:.12f}",
+                    f"mu within {ONE_OSCILLATOR_TOLERANCE:g}",
                     "Hopf limit cycle radius mu", abs(radius - mu) < ONE_OSCILLATOR_TOLERANCE,
                     {"amplitude": radius, "mu": mu})
         yield Check(f"one oscillator (mu = {mu:g}): period", f"{orbit.period_s:.12f} s",
@@ -309,7 +310,8 @@ def check_gait_transition(fmu_path: Path) -> Iterator[Check]:
                 f"< {bound} rad per ms", "issue #2 (no jumps)", largest_jump < bound,
                 {"largest_jump_rad": largest_jump})
     worst = max(errors.values())
-    yield Check("tripod -> quadruped -> wave: converges to wave", f"max phase error {worst:.3f} deg after {LOCKING_DURATION_S:.0f} s",
+    yield Check("tripod -> quadruped -> wave: converges to wave",
+                f"max phase error {worst:.3f} deg after {LOCKING_DURATION_S:.0f} s",
                 f"<= {PHASE_TOLERANCE_DEG:g} deg", "issue #2", worst <= PHASE_TOLERANCE_DEG, errors)
 
 

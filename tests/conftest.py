@@ -1,0 +1,14 @@
+"""Shared fixtures: the CPG FMU is built once per session (a cache hit when it is up to date)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from components.cpg import fmu as cpg_fmu
+
+
+@pytest.fixture(scope="session")
+def cpg_fmu_path() -> Path:
+    return cpg_fmu.build().path

@@ -1,0 +1,58 @@
+"""The `hexapod` command as a user types it."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def hexapod(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *args], capture_output=True, text=True,
+                          cwd=ROOT, timeout=timeout)
+
+
+def test_version_and_help():
+    assert hexapod("--version").stdout.startswith("hexapod ")
+    for command in ("build", "verify", "run", "analyze", "train", "bench"):
+        result = hexapod(command, "--help")
+        assert result.returncode == 0, command
+        assert "usage: hexapod" in result.stdout
+
+
+def test_build_is_cached(cpg_fmu_path):
+    result = hexapod("build", "cpg")
+    assert result.returncode == 0
+    assert "cpg: up to date" in result.stdout
+
+
+def test_unknown_component_is_a_clear_error():
+    result = hexapod("build", "tail")
+    assert result.returncode == 1
+    assert "unknown component(s) tail" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_features_not_landed_say_so():
+    result = hexapod("run", "scenarios/tripod_flat.toml")
+    assert result.returncode == 2
+    assert "not available yet" in result.stderr
+
+
+@pytest.mark.slow
+def test_verify_cpg_passes_and_writes_json(tmp_path: Path, cpg_fmu_path):
+    out = tmp_path / "verify.json"
+    result = hexapod("verify", "cpg", "--json", str(out), "--basin-samples", "5")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "0 failed" in result.stdout
+    report = json.loads(out.read_text())
+    checks = report["components"]["cpg"]["checks"]
+    assert report["passed"] and len(checks) >= 30
+    names = " ".join(c["name"] for c in checks)
+    for topic in ("as printed", "Floquet", "phase locking", "CasADi", "unstable", "basin"):
+        assert topic in names

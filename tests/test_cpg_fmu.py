@@ -1,0 +1,161 @@
+"""The generated CPG FMU: FMI validity, standalone simulation, state, reset, rejection of bad values."""
+
+from __future__ import annotations
+
+import subprocess
+import zipfile
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+
+from components.cpg.equations import CpgParameters, casadi_functions, numeric_coefficients, numeric_pattern
+from components.cpg.gaits import GAIT_BY_NAME
+from components.cpg.verification import phase_errors_deg
+from cosim.errors import FmuCallError
+from cosim.fmu import FmuInstance
+
+
+def test_validate_fmu_has_no_problems(cpg_fmu_path: Path):
+    assert validate_fmu(str(cpg_fmu_path)) == []
+
+
+def test_binary_is_self_contained(cpg_fmu_path: Path, tmp_path: Path):
+    with zipfile.ZipFile(cpg_fmu_path) as archive:
+        archive.extract("binaries/x86_64-linux/cpg.so", tmp_path)
+    dynamic = subprocess.run(["readelf", "-d", str(tmp_path / "binaries/x86_64-linux/cpg.so")],
+                             capture_output=True, text=True, check=True).stdout
+    needed = {line.split("[")[1].rstrip("]") for line in dynamic.splitlines() if "(NEEDED)" in line}
+    assert needed <= {"libm.so.6", "libc.so.6"}
+    assert "RPATH" not in dynamic and "RUNPATH" not in dynamic
+
+
+def test_simulate_fmu_standalone(cpg_fmu_path: Path):
+    result = fmpy.simulate_fmu(str(cpg_fmu_path), stop_time=4.0, output_interval=0.01,
+                               start_values={"gait": 1}, output=["q_ref", "x"])
+    assert result["q_ref"].shape == (401, 18)
+    assert np.all(np.isfinite(result["q_ref"]))
+    # hips oscillate with the body amplitude (about 1): x spans [-1, 1] over two periods
+    assert result["x"][:, 0].max() == pytest.approx(1.0, abs=0.01)
+    assert result["x"][:, 0].min() == pytest.approx(-1.0, abs=0.01)
+
+
+def test_fmu_matches_casadi_reference(cpg_fmu_path: Path):
+    params = CpgParameters(gait="quadruped", mu=1.7, phi_hk_rad=1.0)
+    step = casadi_functions()["cpg_step"]
+    p = numeric_coefficients(params)
+    z = numeric_pattern(params)
+    with FmuInstance(cpg_fmu_path) as cpg:
+        cpg.initialize(0.0, {"gait": 1, "mu": 1.7, "phi_hk": 1.0})
+        for n in range(1, 301):
+            cpg.do_step_to(n * 0.01)
+            for _ in range(10):
+                z = np.array(step(z, p, 1e-3), dtype=float).ravel()
+        np.testing.assert_allclose(cpg.get("x"), z[0:36:2], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(cpg.get("y"), z[1:36:2], rtol=0, atol=1e-9)
+
+
+def _run(cpg: FmuInstance, steps: int, h: float = 0.01) -> np.ndarray:
+    rows = []
+    for _ in range(steps):
+        cpg.do_step_to(cpg.time_s + h)
+        rows.append(np.concatenate([cpg.get("x"), cpg.get("y"), cpg.get("q_ref")]))
+    return np.array(rows)
+
+
+def test_state_save_restore_is_bit_identical(cpg_fmu_path: Path):
+    with FmuInstance(cpg_fmu_path) as cpg, FmuInstance(cpg_fmu_path, "second") as other:
+        cpg.initialize()
+        _run(cpg, 100)
+        saved, saved_time = cpg.get_state(), cpg.time_s
+        cpg.set("mu", 1.5)
+        reference = _run(cpg, 200)
+        cpg.set_state(saved, saved_time)
+        assert cpg.get("mu") == 2.0  # inputs are part of the state
+        cpg.set("mu", 1.5)
+        assert np.array_equal(_run(cpg, 200), reference)
+        # a serialized state moves to another instance of the same FMU
+        other.initialize()
+        other.set_state(saved, saved_time)
+        other.set("mu", 1.5)
+        assert np.array_equal(_run(other, 200), reference)
+
+
+def test_reset_gives_a_bit_identical_rerun(cpg_fmu_path: Path):
+    with FmuInstance(cpg_fmu_path) as cpg:
+        cpg.initialize(0.0, {"gait": 2})
+        first = _run(cpg, 150)
+        cpg.reset()
+        cpg.initialize(0.0, {"gait": 2})
+        assert np.array_equal(_run(cpg, 150), first)
+
+
+@pytest.mark.parametrize("name, value, message", [
+    ("omega", -1.0, "omega = -1 is below its minimum 0"),
+    ("gait", 3, "gait = 3 is above its maximum 2"),
+    ("gait", -1, "gait = -1 is below its minimum 0"),
+    ("mu", float("nan"), "mu = nan is not finite"),
+    ("x", np.zeros(18), "cannot set x: it is an output"),
+])
+def test_bad_values_are_rejected_with_a_logged_error(cpg_fmu_path: Path, name, value, message):
+    with FmuInstance(cpg_fmu_path) as cpg:
+        with pytest.raises(FmuCallError) as error:
+            cpg.set(name, value)
+        assert message in str(error.value)
+        assert error.value.status == 3  # fmi3Error
+        cpg.initialize()  # the instance is still usable after a rejected value
+        cpg.do_step(0.01)
+
+
+@pytest.mark.parametrize("parameters, message", [
+    ({"omega": 0.0}, "must all be positive"),
+    ({"integrator_step": 0.01}, "is unstable for alpha/beta"),
+])
+def test_bad_parameter_combinations_fail_initialization(cpg_fmu_path: Path, parameters, message):
+    with FmuInstance(cpg_fmu_path) as cpg:
+        with pytest.raises(FmuCallError) as error:
+            cpg.initialize(0.0, parameters)
+        assert error.value.function == "fmi3ExitInitializationMode"
+        assert message in str(error.value)
+
+
+def test_fixed_parameter_cannot_change_after_initialization(cpg_fmu_path: Path):
+    with FmuInstance(cpg_fmu_path) as cpg:
+        cpg.initialize()
+        with pytest.raises(FmuCallError, match="fixed parameter"):
+            cpg.set("topology", 1)
+        cpg.set("omega", 2.0)  # tunable: allowed
+
+
+def test_unstable_mu_at_run_time_is_an_error_not_a_crash(cpg_fmu_path: Path):
+    with FmuInstance(cpg_fmu_path) as cpg:
+        cpg.initialize()
+        cpg.set("mu", 9.0)  # h * 2 alpha mu^2 = 16 > 2.78
+        with pytest.raises(FmuCallError, match="unstable"):
+            cpg.do_step(0.01)
+
+
+def test_gait_switch_converges_to_the_new_pattern(cpg_fmu_path: Path):
+    with FmuInstance(cpg_fmu_path) as cpg:
+        cpg.initialize(0.0, {"gait": 0})
+        cpg.do_step_to(5.0)
+        cpg.set("gait", GAIT_BY_NAME["quadruped"].index)
+        for n in range(1, 41):
+            cpg.do_step_to(5.0 + 10.0 * n)
+        errors = phase_errors_deg(cpg.get("x"), cpg.get("y"), "quadruped", np.pi / 2)
+        assert max(errors.values()) < 1.0
+        assert cpg.get("duty_factor") == pytest.approx(0.75, abs=1e-9)
+
+
+def test_wrong_instantiation_token_is_refused(cpg_fmu_path: Path, tmp_path: Path):
+    broken = tmp_path / "cpg.fmu"
+    with zipfile.ZipFile(cpg_fmu_path) as source, zipfile.ZipFile(broken, "w") as target:
+        for item in source.infolist():
+            data = source.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b'instantiationToken="{', b'instantiationToken="{0')
+            target.writestr(item, data)
+    with pytest.raises(FmuCallError, match="instantiationToken"):
+        FmuInstance(broken)
