@@ -56,3 +56,20 @@ def test_verify_cpg_passes_and_writes_json(tmp_path: Path, cpg_fmu_path):
     names = " ".join(c["name"] for c in checks)
     for topic in ("as printed", "Floquet", "phase locking", "CasADi", "unstable", "basin"):
         assert topic in names
+
+
+def test_readme_commands_are_what_ci_runs():
+    readme = (ROOT / "README.md").read_text()
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert "<!-- ci:test-command -->" in readme and "ci:test-command" in ci
+    test_command = readme.split("<!-- ci:test-command -->")[1].split("```bash\n")[1].split("\n")[0]
+    assert "pytest" in test_command and "pip install" in test_command
+    main_command = readme.split("```bash\n")[1].split("\n")[0]
+    assert "hexapod build" in main_command and "hexapod verify" in main_command
+
+
+def test_component_readme_variable_table_is_current():
+    from components.cpg.fmu import variables
+    from components.fmi3.model_description import variable_table_markdown
+
+    assert variable_table_markdown(variables()) in (ROOT / "components" / "cpg" / "README.md").read_text()

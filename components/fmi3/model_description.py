@@ -151,3 +151,21 @@ def variables_header(identifier: str, token: str, variables: tuple[Variable, ...
             lines.append(f"    v->{v.name} = {_c_literal(values[0], v.type)};")
     lines += ["}", "", "#endif", ""]
     return "\n".join(lines)
+
+
+def variable_table_markdown(variables: tuple[Variable, ...]) -> str:
+    """The component README's variable table (a test keeps the README equal to this)."""
+    rows = ["| name | causality | variability | type | unit | start | description |",
+            "|---|---|---|---|---|---|---|"]
+    for v in variables:
+        name = f"{v.name}[{v.count}]" if v.shape else v.name
+        if v.start is None:
+            start = ""
+        elif v.shape:
+            values = v.start_values()
+            start = f"{_format(values[0], v.type)} ..." if len(set(values)) > 1 else f"all {_format(values[0], v.type)}"
+        else:
+            start = _format(v.start, v.type)
+        rows.append(f"| `{name}` | {v.causality} | {v.variability} | {v.type} | {v.unit or '1'} | {start} "
+                    f"| {v.description} |")
+    return "\n".join(rows)
