@@ -16,6 +16,7 @@ class DefaultExperiment:
 
 
 def _format(value: float | int | bool, type_name: str) -> str:
+    """A value as XML attribute text, which is also a valid C literal."""
     if type_name == "Boolean":
         return "true" if value else "false"
     if type_name == "Int32":
@@ -108,14 +109,6 @@ _VARIABILITY_C = {"fixed": "VARY_FIXED", "tunable": "VARY_TUNABLE", "discrete": 
 _TYPE_C = {"Float64": "VAR_FLOAT64", "Int32": "VAR_INT32", "Boolean": "VAR_BOOLEAN"}
 
 
-def _c_literal(value: float | int | bool, type_name: str) -> str:
-    if type_name == "Boolean":
-        return "true" if value else "false"
-    if type_name == "Int32":
-        return str(int(value))
-    return repr(float(value))
-
-
 def variables_header(identifier: str, token: str, variables: tuple[Variable, ...]) -> str:
     """C header: struct ModelVariables, MODEL_VARIABLE_INFO[], start values, vr constants."""
     lines = [
@@ -144,11 +137,11 @@ def variables_header(identifier: str, token: str, variables: tuple[Variable, ...
     for v in variables:
         values = v.start_values()
         if v.shape:
-            init = ", ".join(_c_literal(x, v.type) for x in values)
+            init = ", ".join(_format(x, v.type) for x in values)
             lines.append(f"    {{ static const {v.c_type} s[{v.count}] = {{{init}}};")
             lines.append(f"      memcpy(v->{v.name}, s, sizeof(s)); }}")
         else:
-            lines.append(f"    v->{v.name} = {_c_literal(values[0], v.type)};")
+            lines.append(f"    v->{v.name} = {_format(values[0], v.type)};")
     lines += ["}", "", "#endif", ""]
     return "\n".join(lines)
 
