@@ -11,7 +11,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from components.robot import parameters as P
+from components.robot import parameters as robot
 from components.robot.kinematics import foot_position_eq4, jacobian_eq6_corrected, jacobian_eq6_printed
 from components.robot.urdf import URDF_PATH, urdf_text
 
@@ -33,7 +33,7 @@ def test_masses_match_table_1(model):
         assert masses[f"leg{leg}_hip"] == pytest.approx(0.0186)
         assert masses[f"leg{leg}_knee"] == pytest.approx(0.128)
         assert masses[f"leg{leg}_ankle"] == pytest.approx(0.0563)
-    assert P.BODY_MASS_KG == pytest.approx(1.995 - 6 * 0.2029)
+    assert robot.BODY_MASS_KG == pytest.approx(1.995 - 6 * 0.2029)
 
 
 def test_link_lengths_match_table_1(model):
@@ -49,7 +49,7 @@ def test_link_lengths_match_table_1(model):
 
 
 def test_hips_on_the_table_2_hexagon():
-    positions = np.array([P.hip_position_m(leg) for leg in range(1, 7)])
+    positions = np.array([robot.hip_position_m(leg) for leg in range(1, 7)])
     np.testing.assert_allclose(np.hypot(*positions.T), 0.067, atol=1e-3)  # radius 67 mm (Table 2)
     assert positions[1, 0] == 0 and positions[4, 0] == 0                  # legs 2, 5: middle legs
     assert positions[0, 0] > 0 and positions[5, 0] > 0                    # legs 1, 6: front (DESIGN.md)
@@ -57,7 +57,7 @@ def test_hips_on_the_table_2_hexagon():
 
 
 def test_table2_phi_literal_reading_turns_four_legs_away_from_outward():
-    offsets = [math.degrees((P.table2_phi_literal_rad(leg) - P.hip_yaw_outward_rad(leg) + math.pi)
+    offsets = [math.degrees((robot.table2_phi_literal_rad(leg) - robot.hip_yaw_outward_rad(leg) + math.pi)
                             % (2 * math.pi) - math.pi) for leg in range(1, 7)]
     # DESIGN.md; Table 2's (33.5, 58) mm lies at 59.99 deg, not exactly 60, hence 0.02 deg
     np.testing.assert_allclose(np.abs(offsets), [120, 0, 120, 120, 0, 120], atol=0.02)
@@ -97,7 +97,7 @@ def _random_legs(model: pin.Model, n: int, seed: int):
 
 def test_eq4_matches_pinocchio(model):
     # 1000 random configurations per leg (issue: <= 1e-12 m)
-    worst = max(np.max(np.abs(position - foot_position_eq4(P.hip_position_m(leg), P.hip_yaw_outward_rad(leg),
+    worst = max(np.max(np.abs(position - foot_position_eq4(robot.hip_position_m(leg), robot.hip_yaw_outward_rad(leg),
                                                               theta)))
                 for leg, theta, position, _ in _random_legs(model, 1000, seed=4))
     assert worst <= 1e-12
@@ -106,7 +106,7 @@ def test_eq4_matches_pinocchio(model):
 def test_corrected_eq6_matches_pinocchio_and_the_printed_one_does_not(model):
     corrected, printed = 0.0, 0.0
     for leg, theta, _, jacobian in _random_legs(model, 300, seed=6):
-        phi = P.hip_yaw_outward_rad(leg)
+        phi = robot.hip_yaw_outward_rad(leg)
         corrected = max(corrected, np.max(np.abs(jacobian - jacobian_eq6_corrected(phi, theta))))
         printed = max(printed, np.max(np.abs(jacobian - jacobian_eq6_printed(phi, theta))))
     assert corrected <= 1e-10
