@@ -35,6 +35,13 @@ def version() -> str:
         return "0+unknown"
 
 
+def _package_version(name: str) -> str:
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return "not installed"
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hexapod",
@@ -89,7 +96,9 @@ def command_verify(args: argparse.Namespace) -> int:
     names = _component_names([] if args.target == "all" else [args.target])
     if args.basin_samples < 1:
         raise HexapodError(f"--basin-samples must be at least 1, got {args.basin_samples}")
-    report = {"hexapod_version": version(), "python": platform.python_version(), "components": {}}
+    report = {"hexapod_version": version(), "python": platform.python_version(),
+              "packages": {name: _package_version(name) for name in ("casadi", "fmpy", "numpy", "pin")},
+              "components": {}}
     all_passed = True
     for name in names:
         comp = component(name)
