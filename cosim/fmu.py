@@ -65,6 +65,7 @@ class FmuInstance:
             shutil.rmtree(self._unzip_dir, ignore_errors=True)
             raise FmuCallError(self.name, "fmi3InstantiateCoSimulation", 3, None, list(self.messages)) from None
         self.time_s = 0.0
+        self._buffers: dict[str, tuple[object, object, int, str]] = {}
 
     # ------------------------------------------------------------------ plumbing
 
@@ -133,21 +134,18 @@ class FmuInstance:
 
     # ------------------------------------------------------------------ values
 
-    def _buffer(self, names: tuple[str, ...]) -> tuple[object, object, int, str]:
-        refs = [self._ref(n) for n in names]
-        types = {r.type for r in refs}
-        if len(types) != 1:
-            raise ValueError(f"variables {names} mix types {types}")
-        type_name = types.pop()
-        total = sum(r.count for r in refs)
-        vrs = (fmi3ValueReference * len(refs))(*[r.value_reference for r in refs])
-        values = (_CTYPES[type_name] * total)()
-        return vrs, values, total, type_name
+    def _buffer(self, name: str) -> tuple[object, object, int, str]:
+        """ctypes value-reference and value arrays for one variable, made once and reused."""
+        if name not in self._buffers:
+            ref = self._ref(name)
+            vrs = (fmi3ValueReference * 1)(ref.value_reference)
+            self._buffers[name] = (vrs, (_CTYPES[ref.type] * ref.count)(), ref.count, ref.type)
+        return self._buffers[name]
 
     def get(self, name: str) -> np.ndarray | float | int | bool:
         """Value of one variable: a scalar, or a 1-D numpy array for an array variable."""
         ref = self._ref(name)
-        vrs, values, total, type_name = self._buffer((name,))
+        vrs, values, total, type_name = self._buffer(name)
         getter = getattr(self._fmu, f"fmi3Get{type_name}")
         self._call(f"fmi3Get{type_name}", lambda: getter(self._fmu.component, vrs, 1, values, total))
         array = np.ctypeslib.as_array(values).copy()
@@ -161,7 +159,7 @@ class FmuInstance:
         flat = np.atleast_1d(np.asarray(value)).ravel()
         if flat.size != ref.count:
             raise ValueError(f"{self.name}.{name} holds {ref.count} values, got {flat.size}")
-        vrs, values, total, type_name = self._buffer((name,))
+        vrs, values, total, type_name = self._buffer(name)
         for i, item in enumerate(flat):
             values[i] = bool(item) if type_name == "Boolean" else (int(item) if type_name == "Int32" else float(item))
         setter = getattr(self._fmu, f"fmi3Set{type_name}")

@@ -10,8 +10,6 @@
 
 #define N_VARIABLES (sizeof(MODEL_VARIABLE_INFO) / sizeof(MODEL_VARIABLE_INFO[0]))
 
-static const char *STATUS_NAMES[] = {"OK", "Warning", "Discard", "Error", "Fatal"};
-
 void shell_log(const Instance *inst, fmi3Status status, const char *category, const char *fmt, ...) {
     char message[1024];
     va_list args;
@@ -613,6 +611,3 @@ fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nConti
     if (nContinuousStates) *nContinuousStates = 0;
     return fmi3OK;
 }
-
-/* Silence "unused" for the table of status names in builds without verbose logging. */
-const char *shell_status_name(fmi3Status s) { return (s >= 0 && s <= 4) ? STATUS_NAMES[s] : "?"; }
