@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 
 from components.fmi3.build import BuildResult
 from components.verification import Check
@@ -20,10 +19,7 @@ class Component:
 def _cpg() -> Component:
     from components.cpg import fmu, verification
 
-    def verify(fmu_path: Path, basin_samples: int = 40, progress: Callable[[str], None] | None = None) -> list[Check]:
-        return verification.all_checks(fmu_path, basin_samples=basin_samples, progress=progress)
-
-    return Component("cpg", fmu.build, verify)
+    return Component("cpg", fmu.build, verification.all_checks)
 
 
 #: Name -> factory (imports are deferred so `hexapod --help` stays fast).
@@ -31,6 +27,5 @@ COMPONENTS: dict[str, Callable[[], Component]] = {"cpg": _cpg}
 
 
 def component(name: str) -> Component:
-    if name not in COMPONENTS:
-        raise KeyError(name)
+    """The component called `name` (callers check the name against COMPONENTS first)."""
     return COMPONENTS[name]()

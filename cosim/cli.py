@@ -28,14 +28,7 @@ NOT_YET = {
 }
 
 
-def version() -> str:
-    try:
-        return metadata.version("hexapod-cosim")
-    except metadata.PackageNotFoundError:
-        return "0+unknown"
-
-
-def _package_version(name: str) -> str:
+def package_version(name: str = "hexapod-cosim") -> str:
     try:
         return metadata.version(name)
     except metadata.PackageNotFoundError:
@@ -46,7 +39,7 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hexapod",
         description="Hexapod CPG + DDPG locomotion as an FMI 3.0 co-simulation (Ouyang et al. 2021).")
-    parser.add_argument("--version", action="version", version=f"hexapod {version()}")
+    parser.add_argument("--version", action="version", version=f"hexapod {package_version()}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     build = commands.add_parser("build", help="build the FMUs (cached: rebuilt only when sources change)",
@@ -96,8 +89,8 @@ def command_verify(args: argparse.Namespace) -> int:
     names = _component_names([] if args.target == "all" else [args.target])
     if args.basin_samples < 1:
         raise HexapodError(f"--basin-samples must be at least 1, got {args.basin_samples}")
-    report = {"hexapod_version": version(), "python": platform.python_version(),
-              "packages": {name: _package_version(name) for name in ("casadi", "fmpy", "numpy", "pin")},
+    report = {"hexapod_version": package_version(), "python": platform.python_version(),
+              "packages": {name: package_version(name) for name in ("casadi", "fmpy", "numpy", "pin")},
               "components": {}}
     all_passed = True
     for name in names:

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import shutil
 import tempfile
-from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -164,9 +163,6 @@ class FmuInstance:
             values[i] = bool(item) if type_name == "Boolean" else (int(item) if type_name == "Int32" else float(item))
         setter = getattr(self._fmu, f"fmi3Set{type_name}")
         self._call(f"fmi3Set{type_name}", lambda: setter(self._fmu.component, vrs, 1, values, total))
-
-    def variables(self, causality: str | None = None) -> Iterable[VariableRef]:
-        return [r for r in self.refs.values() if causality is None or r.causality == causality]
 
     # ------------------------------------------------------------------ FMU state
 

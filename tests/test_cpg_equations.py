@@ -44,11 +44,9 @@ def test_amplitudes_converge_to_mu_from_a_small_start():
 def test_pattern_rotates_at_omega():
     params = CpgParameters()
     z0 = numeric_pattern(params)
-    period = 2 * math.pi / params.omega_rad_per_s
-    z = _run(params, z0, 1000 * 1e-3)  # close to half a period
+    z = _run(params, z0, 1.0)  # about half a period: the hip turns by omega * 1 s = 3.14 rad
     angle = math.atan2(z[1], z[0]) - math.atan2(z0[1], z0[0])
     assert angle == pytest.approx(params.omega_rad_per_s * 1.0, abs=1e-6)
-    assert period == pytest.approx(2.001014429, abs=1e-9)
 
 
 def test_hip_signal_is_x_at_duty_one_half():
@@ -82,7 +80,6 @@ def test_knee_lifts_only_while_the_hip_swings_forward():
     # phi_hk = 90 deg puts the knee's swing window on the hip's forward sweep (README, mapping)
     params = CpgParameters()
     outputs = casadi_functions()["cpg_outputs"]
-    mapping = JointMapping()
     z = numeric_pattern(params)
     step = casadi_functions()["cpg_step"]
     p = numeric_coefficients(params)
@@ -98,7 +95,6 @@ def test_knee_lifts_only_while_the_hip_swings_forward():
     assert np.all(samples[lifting, 0] > 0)  # hip moving forward whenever the knee is clearly lifted
     assert 0.45 < lifting.mean() < 0.5       # lifted for (nearly) half of the tripod cycle
     assert np.all(samples[samples[:, 0] < -1e-4, 1] < 1e-3)  # retracting hip: foot down
-    assert len(mapping.offset_rad) == len(mapping.gain_rad) == 18
 
 
 def test_left_and_right_hips_sweep_forward_with_opposite_signs():

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -68,9 +68,6 @@ class CpgParameters:
     gait: str = "tripod"
     topology: str = "paper"
     gait_time_constant_s: float = 0.5  #: lag of the output shaping's duty factor after a gait change
-
-    def with_gait(self, gait: str) -> CpgParameters:
-        return replace(self, gait=gait)
 
     @property
     def gait_table(self) -> Gait:

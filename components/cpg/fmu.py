@@ -11,7 +11,6 @@ import casadi as ca
 import numpy as np
 
 from components.cpg.equations import (
-    COEFFICIENT_OFFSETS,
     N_COEFFICIENTS,
     N_NETWORK_STATES,
     N_STEP_STATES,
@@ -101,8 +100,6 @@ def layout_header() -> str:
         f"#define CASADI_SZ_IW {sz_iw}", f"#define CASADI_SZ_W {sz_w}",
         f"#define RK4_STABILITY_LIMIT {RK4_STABILITY_LIMIT!r}",
     ]
-    for name, (start, _size) in COEFFICIENT_OFFSETS.items():
-        lines.append(f"#define P_{name.upper()} {start}")
     names = ", ".join(f'"{g.name}"' for g in GAITS)
     lines.append(f"static const char *const GAIT_NAMES[N_GAITS] = {{{names}}};")
     lines.append(f"static const double GAIT_DUTY_FACTOR[N_GAITS] = {{{_c_array([g.duty_factor for g in GAITS])}}};")

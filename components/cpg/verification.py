@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -204,7 +203,7 @@ def check_table4() -> Iterator[Check]:
     start, size = COEFFICIENT_OFFSETS["body_sin"]
     p[start:start + size] *= -1.0  # R(+theta_mn^ij) as printed in eq. (9), instead of R(-theta_mn^ij)
     mirrored = np.array([0, 180, -90, 0, 180, 90], dtype=float)
-    guess = numeric_pattern(replace(quadruped))[:N_NETWORK_STATES].copy()
+    guess = numeric_pattern(quadruped)[:N_NETWORK_STATES].copy()
     for leg in range(6):
         for joint, extra in ((0, 0.0), (1, quadruped.phi_hk_rad), (2, quadruped.phi_hk_rad + math.pi)):
             o = 3 * leg + joint

@@ -48,12 +48,11 @@ def model_description_xml(identifier: str, description: str, token: str, variabl
         cs_attributes["fixedInternalStepSize"] = repr(fixed_internal_step_s)
     ET.SubElement(root, "CoSimulation", cs_attributes)
 
-    used_units = sorted({v.unit for v in variables if v.unit})
-    if used_units:
-        unit_definitions = ET.SubElement(root, "UnitDefinitions")
-        for unit in used_units:
-            unit_element = ET.SubElement(unit_definitions, "Unit", {"name": unit})
-            ET.SubElement(unit_element, "BaseUnit", {k: str(e) for k, e in UNITS[unit].items()})
+    used_units = sorted({"s"} | {v.unit for v in variables if v.unit})  # "s": the unit of time
+    unit_definitions = ET.SubElement(root, "UnitDefinitions")
+    for unit in used_units:
+        unit_element = ET.SubElement(unit_definitions, "Unit", {"name": unit})
+        ET.SubElement(unit_element, "BaseUnit", {k: str(e) for k, e in UNITS[unit].items()})
 
     categories = ET.SubElement(root, "LogCategories")
     for name, text in (("logStatusError", "errors and rejected values"),
@@ -70,7 +69,7 @@ def model_description_xml(identifier: str, description: str, token: str, variabl
     model_variables = ET.SubElement(root, "ModelVariables")
     ET.SubElement(model_variables, "Float64", {
         "name": "time", "valueReference": "0", "causality": "independent", "variability": "continuous",
-        "description": "simulation time", **({"unit": "s"} if "s" in UNITS and "s" in used_units else {}),
+        "description": "simulation time", "unit": "s",
     })
     for variable in variables:
         attributes = {

@@ -74,7 +74,6 @@ static void set_defaults(Instance *inst) {
     memset(&inst->data, 0, sizeof(inst->data));
     model_variables_set_start(&inst->data.var);
     inst->data.time = 0.0;
-    inst->start_time = 0.0;
     inst->mode = MODE_INSTANTIATED;
 }
 
@@ -166,7 +165,6 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
         return fail(inst, "fmi3EnterInitializationMode", "only allowed after instantiation or reset");
     }
     if (!isfinite(startTime)) return fail(inst, "fmi3EnterInitializationMode", "startTime is not finite");
-    inst->start_time = startTime;
     inst->data.time = startTime;
     inst->mode = MODE_INITIALIZATION;
     return fmi3OK;

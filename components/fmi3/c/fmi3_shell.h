@@ -62,14 +62,13 @@ typedef struct {
     fmi3LogMessageCallback log_message;
     bool logging_on;
     InstanceMode mode;
-    double start_time;
 } Instance;
 
 /* Log a message through the importer's callback (printf-style). */
 void shell_log(const Instance *inst, fmi3Status status, const char *category, const char *fmt, ...);
 
 /* Implemented by the component. */
-/* Validate parameters, compute the initial internal state and the outputs at start_time. */
+/* Validate parameters, compute the initial internal state and the outputs at data.time. */
 fmi3Status model_exit_initialization(Instance *inst);
 /* Advance from inst->data.time by step_s and update the outputs. Must not change time. */
 fmi3Status model_do_step(Instance *inst, double step_s);
