@@ -16,11 +16,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
 import time
 from collections import Counter
 from pathlib import Path
 
+from cosim.scenario import Scenario, load_scenario, scenario_variant
 from learning.sweep import grid_axes, plot_sweep, sweep
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -28,24 +28,22 @@ SCENARIOS = ("learn_tripod_flat", "learn_tripod_sand_paper", "learn_tripod_soft_
 OMEGAS = (3.14, 6.28)
 EPISODES = 30
 SWEEP_STOP_S = 200.0
-EXTENDED_ACTIONS = '''actions = [
-    { input = "cpg.mu", low = 0.5, high = 3.0 },
-    { input = "cpg.phi_hk", low = -3.141592653589793, high = 3.141592653589793 },
-    { input = "cpg.mu_body", low = 0.5, high = 1.5 },
-    { input = "cpg.omega", low = 3.14, high = 6.28 },
-]'''
+EXTENDED_ACTIONS = [
+    {"input": "cpg.mu", "low": 0.5, "high": 3.0},
+    {"input": "cpg.phi_hk", "low": -3.141592653589793, "high": 3.141592653589793},
+    {"input": "cpg.mu_body", "low": 0.5, "high": 1.5},
+    {"input": "cpg.omega", "low": 3.14, "high": 6.28},
+]
 
 
-def variant(name: str, omega: float, evaluate_every: int = 1, extended: bool = False) -> tuple[str, str]:
-    """(experiment name, scenario text): the shipped scenario at `omega`, greedy evaluation every episode."""
-    text = (ROOT / "scenarios" / f"{name}.toml").read_text()
-    text = re.sub(r"omega = [0-9.]+", f"omega = {omega}", text, count=1)
-    text = re.sub(r"evaluate_every = \d+", f"evaluate_every = {evaluate_every}", text)
-    label = f"{name}_omega{omega:g}" + ("_extended" if extended else "")
-    text = re.sub(r'^name = "[^"]*"', f'name = "{label}"', text, count=1, flags=re.M)
-    if extended:
-        text = re.sub(r"actions = \[.*?\n\]", EXTENDED_ACTIONS, text, count=1, flags=re.S)
-    return label, text
+def variant(name: str, omega: float, evaluate_every: int = 1, extended: bool = False,
+            changes: dict[str, object] | None = None, suffix: str = "") -> Scenario:
+    """The shipped scenario `name` at `omega`, a greedy evaluation every episode, `changes` applied, named
+    <name>_omega<omega>[_extended]<suffix>."""
+    label = f"{name}_omega{omega:g}" + ("_extended" if extended else "") + suffix
+    edits: dict[str, object] = {"components.cpg.inputs.omega": omega, "learning.evaluate_every": evaluate_every,
+                                **({"learning.actions": EXTENDED_ACTIONS} if extended else {}), **(changes or {})}
+    return scenario_variant(load_scenario(ROOT / "scenarios" / f"{name}.toml"), edits, name=label)
 
 
 def episodes_to(records: list[dict], threshold_cm_per_s: float) -> int | None:
@@ -62,22 +60,22 @@ def best_evaluation(records: list[dict]) -> dict:
     return max(evaluated, key=lambda e: e["settled_velocity_cm_per_s"]) if evaluated else {}
 
 
-def run_sweep(path: Path, out: Path, stop_s: float) -> dict:
-    from cosim.scenario import load_scenario
+def run_sweep(scenario: Scenario, out: Path, stop_s: float) -> dict:
     from cosim.system import resolve
 
-    axes = grid_axes(resolve(load_scenario(path)))
+    axes = grid_axes(resolve(scenario))
     started = time.perf_counter()
-    result = sweep(path, axes, stop_s, workers=2)
+    result = sweep(scenario, axes, stop_s, workers=2)
     result["wall_s"] = time.perf_counter() - started
     (out / "sweep.json").write_text(json.dumps(result, indent=1))
     return result
 
 
-def run_training(path: Path, text: str, out: Path, episodes: int) -> dict:
+def run_training(scenario: Scenario, out: Path, episodes: int) -> dict:
     from learning.train import train
 
-    result = train(str(path), text, episodes=episodes, workers=1, out_dir=out / "train")
+    (out / f"{scenario.name}.toml").write_text(scenario.text)           # the variant, for the record
+    result = train(scenario, episodes=episodes, workers=1, out_dir=out / "train")
     return {"episodes": result.episodes, "wall_s": result.wall_s, "global_step": result.global_step}
 
 
@@ -85,23 +83,22 @@ def experiment(name: str, omega: float, out: Path, episodes: int, sweep_stop_s: 
                reuse_sweeps: bool = False) -> dict:
     from learning.plots import plot_learning_curve
 
-    label, text = variant(name, omega)
+    scenario = variant(name, omega)
+    label = scenario.name
     folder = out / label
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{label}.toml"
-    path.write_text(text)
     saved = folder / "sweep.json"
     if reuse_sweeps and saved.exists():        # fixed actions from the start: the CPG's relock plays no part
         print(f"... {label}: sweep from {saved}", flush=True)
         grid = json.loads(saved.read_text())
     else:
         print(f"... {label}: sweep", flush=True)
-        grid = run_sweep(path, folder, sweep_stop_s)
+        grid = run_sweep(scenario, folder, sweep_stop_s)
     best = grid["best"]
     standing = [p for p in grid["points"] if not p["fell"]] or grid["points"]
     reference = max(p["settled_velocity_cm_per_s"] for p in standing)       # the best settled velocity
     print(f"... {label}: sweep best {reference:.2f} cm/s at {best['action']}; training", flush=True)
-    trained = run_training(path, text, folder, episodes)
+    trained = run_training(scenario, folder, episodes)
     records = trained["episodes"]
     final = records[-1].get("evaluation", {})
     top = best_evaluation(records)
@@ -124,14 +121,12 @@ def stable_baselines3_run(out: Path, episodes: int, reference_cm_per_s: float) -
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.noise import NormalActionNoise
 
-    from cosim.scenario import parse_scenario
     from cosim.system import resolve
     from learning.config import parse_learning
     from learning.env import HexapodEnv
     from learning.evaluate import GreedyEvaluator
 
-    label, text = variant("learn_tripod_flat", 3.14)
-    scenario = parse_scenario(text, str(ROOT / "scenarios" / "learn_tripod_flat.toml"))
+    scenario = variant("learn_tripod_flat", 3.14)
     config = parse_learning(scenario)
     env = HexapodEnv(resolve(scenario), config)
     evaluator = GreedyEvaluator(resolve(scenario), config)
@@ -162,17 +157,15 @@ def stable_baselines3_run(out: Path, episodes: int, reference_cm_per_s: float) -
             "best_evaluation": best_evaluation(records), "final_evaluation": evaluations[-1] if evaluations else {}}
 
 
-def variant_training(label: str, text: str, out: Path, episodes: int, reference_cm_per_s: float | None = None
+def variant_training(scenario: Scenario, out: Path, episodes: int, reference_cm_per_s: float | None = None
                      ) -> dict:
-    """A training of a variant scenario (its own name and text) in OUT/label: curve, terminations, evaluations."""
+    """A training of a variant scenario in OUT/<its name>: curve, terminations, evaluations."""
     from learning.plots import plot_learning_curve
 
-    text = re.sub(r'^name = "[^"]*"', f'name = "{label}"', text, count=1, flags=re.M)
+    label = scenario.name
     folder = out / label
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{label}.toml"
-    path.write_text(text)
-    trained = run_training(path, text, folder, episodes)
+    trained = run_training(scenario, folder, episodes)
     records = trained["episodes"]
     plot_learning_curve(records, folder, title=label, reference_cm_per_s=reference_cm_per_s)
     reached = (episodes_to(records, 0.95 * reference_cm_per_s) if reference_cm_per_s and reference_cm_per_s > 0
@@ -186,16 +179,15 @@ def variant_training(label: str, text: str, out: Path, episodes: int, reference_
 
 def extended_run(out: Path, episodes: int) -> dict:
     """The four actions of EXTENDED_ACTIONS (the hip amplitude and the frequency too), tripod, flat, omega 3.14."""
-    label, text = variant("learn_tripod_flat", 3.14, extended=True)
-    return variant_training(label, text, out, episodes)
+    return variant_training(variant("learn_tripod_flat", 3.14, extended=True), out, episodes)
 
 
 def without_realised_phase_run(out: Path, episodes: int, reference_cm_per_s: float) -> dict:
     """The ablation of the realised hip-knee phase in the observation: tripod on flat ground, omega = 3.14, the
     same seed and settings but `realised_phase = false` (the policy sees only its last action)."""
-    label, text = variant("learn_tripod_flat", 3.14)
-    text = re.sub(r"realised_phase = true", "realised_phase = false", text)
-    return variant_training(f"{label}_no_realised_phase", text, out, episodes, reference_cm_per_s)
+    scenario = variant("learn_tripod_flat", 3.14, changes={"learning.realised_phase": False},
+                       suffix="_no_realised_phase")
+    return variant_training(scenario, out, episodes, reference_cm_per_s)
 
 
 def torque_limit_run(name: str, omega: float, factor: float, out: Path, episodes: int, reference: float) -> dict:
@@ -203,10 +195,9 @@ def torque_limit_run(name: str, omega: float, factor: float, out: Path, episodes
     back-driven servos brake beyond 1.25 x at the first change of action (the limit is ours, the paper gives none)."""
     from components.robot.servo import ServoParameters
 
-    label, text = variant(name, omega)
     limit = factor * ServoParameters().stall_torque_nm
-    text = re.sub(r"max_joint_torque_nm = [0-9.]+", f"max_joint_torque_nm = {limit!r}", text)
-    return {**variant_training(f"{label}_torque{factor:g}", text, out, episodes, reference), "torque_limit_nm": limit}
+    scenario = variant(name, omega, changes={"learning.safety.max_joint_torque_nm": limit}, suffix=f"_torque{factor:g}")
+    return {**variant_training(scenario, out, episodes, reference), "torque_limit_nm": limit}
 
 
 def stays_from(evaluations: list[dict], threshold_cm_per_s: float) -> int | None:
@@ -259,7 +250,7 @@ def main() -> None:
 
     for name in SCENARIOS:
         for omega in OMEGAS:
-            label = variant(name, omega)[0]
+            label = variant(name, omega).name
             if wanted(label):
                 keep(label, experiment(name, omega, args.out, args.episodes, args.sweep_stop, args.reuse_sweeps))
     if wanted("sb3"):
@@ -269,9 +260,9 @@ def main() -> None:
         keep("extended", extended_run(args.out, args.episodes))
     for name in SCENARIOS:
         for omega in OMEGAS:
-            key = f"{variant(name, omega)[0]}_torque1.5"
+            key = f"{variant(name, omega).name}_torque1.5"
             if args.only is not None and key in args.only:
-                reference = results.get(variant(name, omega)[0], {}).get("sweep_best_settled", math.nan)
+                reference = results.get(variant(name, omega).name, {}).get("sweep_best_settled", math.nan)
                 keep(key, torque_limit_run(name, omega, 1.5, args.out, args.episodes, reference))
     if wanted("no_realised_phase"):
         reference = results.get("learn_tripod_flat_omega3.14", {}).get("sweep_best_settled", math.nan)

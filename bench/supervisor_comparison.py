@@ -12,13 +12,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
 from pathlib import Path
 
 from components.cpg.gaits import GAITS
 from components.robot.terrain import PRESETS
 from cosim.run import run_scenario
-from cosim.scenario import parse_scenario
+from cosim.scenario import Scenario, load_scenario, parse_scenario, scenario_variant
 from cosim.system import resolve
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -27,23 +26,19 @@ STOP_S = 150.0
 SUPERVISED = ROOT / "scenarios" / "hill_course_supervised.toml"
 
 
-def _with_supervisor(parameters: dict[str, object]) -> str:
-    text = SUPERVISED.read_text()
-    if parameters:
-        table = ", ".join(f"{k} = {str(v).lower() if isinstance(v, bool) else v}" for k, v in parameters.items())
-        text = text.replace('[components.supervisor]\nfmu = "supervisor"',
-                            f'[components.supervisor]\nfmu = "supervisor"\nparameters = {{ {table} }}')
-    return re.sub(r"(?m)^stop = .*$", f"stop = {STOP_S}", text)
+def _with_supervisor(parameters: dict[str, object]) -> Scenario:
+    changes = {f"components.supervisor.parameters.{k}": v for k, v in parameters.items()}
+    return scenario_variant(load_scenario(SUPERVISED), {**changes, "experiment.stop": STOP_S})
 
 
-def _open_loop(gait: int) -> str:
-    text = (ROOT / "scenarios" / "hill_course.toml").read_text().replace("gait = 0,", f"gait = {gait},")
-    return re.sub(r"(?m)^stop = .*$", f"stop = {STOP_S}", text)
+def _open_loop(gait: int) -> Scenario:
+    return scenario_variant(load_scenario(ROOT / "scenarios" / "hill_course.toml"),
+                            {"components.cpg.inputs.gait": gait, "experiment.stop": STOP_S})
 
 
-def course_runs() -> dict[str, str]:
-    """Label -> scenario text."""
-    runs: dict[str, str] = {}
+def course_runs() -> dict[str, Scenario]:
+    """Label -> scenario."""
+    runs: dict[str, Scenario] = {}
     for gait in GAITS:
         runs[f"{gait.name} only, open loop"] = _open_loop(gait.index)
         fixed = {"easy_gait": gait.index, "climb_gait": gait.index, "slow_gait": gait.index}
@@ -53,8 +48,8 @@ def course_runs() -> dict[str, str]:
     return runs
 
 
-def walk(text: str, label: str) -> dict:
-    system = resolve(parse_scenario(text, str(SUPERVISED)))
+def walk(scenario: Scenario, label: str) -> dict:
+    system = resolve(scenario)
     finish: dict[str, float] = {}
     changes: list[float] = []
     supervised = bool(system.of_kind("supervisor"))
@@ -144,7 +139,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
-    course = [walk(text, label) for label, text in course_runs().items()]
+    course = [walk(scenario, label) for label, scenario in course_runs().items()]
     straight = straight_line()
     print(markdown(course, straight))
     if args.json:

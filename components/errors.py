@@ -110,3 +110,12 @@ class InstabilityError(MasterError):
 
 class LogError(HexapodError):
     """A log file that cannot be written or read back."""
+
+
+class CheckpointError(HexapodError):
+    """A training checkpoint that cannot be read, or that is not one of ours: names the file and why."""
+
+    def __init__(self, path: str, message: str) -> None:
+        super().__init__(f"{path}: {message}")
+        self.path = path
+        self.message = message

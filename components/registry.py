@@ -28,7 +28,10 @@ class Component:
 
     name: str
     spec: Callable[[], ModelSpec]                                  #: how its FMU is built
-    verify: Callable[..., list[Check]] | None = None               #: `hexapod verify NAME`
+    #: `hexapod verify NAME`: verify(fmu_path, fmus={other: path}, progress=..., **options) -> checks
+    verify: Callable[..., list[Check]] | None = None
+    #: the components whose FMUs its checks drive as well (the robot walks under the CPG); the caller builds them
+    verify_with: tuple[str, ...] = ()
     #: log channel group -> (field, FMU variable); published on /<instance>/<group>
     channels: Mapping[str, tuple[tuple[str, str], ...]] = field(default_factory=dict)
     #: scenario keys of `[components.X]` beyond fmu/parameters/inputs, e.g. the robot's `terrain`
@@ -57,7 +60,7 @@ def _robot() -> Component:
     from components.robot import channels, fmu, plots, verification
     from components.robot.metrics import LocomotionMetrics
 
-    return Component("robot", fmu.spec, verification.all_checks, channels=channels.GROUPS,
+    return Component("robot", fmu.spec, verification.all_checks, verify_with=("cpg",), channels=channels.GROUPS,
                      presets={"terrain": fmu.TERRAIN_PRESET, "course": fmu.COURSE_PRESET},
                      log_extras=channels.log_extras,
                      extra_channels=channels.EXTRA_CHANNELS, optional_inputs=("monitor_window",),

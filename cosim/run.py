@@ -9,7 +9,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from components.errors import HexapodError, LogError
+from components.errors import HexapodError, LogError, MasterError
 from components.hooks import MetricsResult
 from cosim.channels import Sampler
 from cosim.interrupts import deferred_interrupts
@@ -106,6 +106,8 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
     """Run from the scenario's start to `stop_s` (default: its stop time, moved up to the grid); log to
     `log_path` (default: a new name in logs/) if `log`. `controller(master)` is called at every
     communication point before the step (after it is logged): it may set inputs, and True ends the run there.
+    A controller with a `step_failed(master, error)` method that returns True ends the run at a failed step
+    (a MasterError) as a regular, logged end, the failure recorded as an event, instead of raising.
 
     The log is finished on every way out, with every master event; Ctrl-C raises Interrupted after
     closing it."""
@@ -140,7 +142,18 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
                 if at_end or (controller is not None and controller(master) and _logged_end(master, sampler,
                                                                                                metrics, writer)):
                     break
-                master.step()
+                try:
+                    master.step()
+                except MasterError as error:
+                    if not _controller_takes(controller, master, error):
+                        raise
+                    ended = [*master.events, MasterEvent(master.time_s, "error", error.component, str(error))]
+                    master.events.clear()
+                    events += ended
+                    if writer:
+                        writer.events(ended)
+                    _logged_end(master, sampler, metrics, writer)
+                    break
             wall = time.perf_counter() - started
         except KeyboardInterrupt:
             _flush_events(writer, master, MasterEvent(master.time_s, "interrupted", "master", "Ctrl-C"))
@@ -160,6 +173,13 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
         simulated = master.time_s - system.scenario.experiment.start_s
     return RunResult(metrics.results(), writer.path if writer else None, wall, simulated,
                      started - setup_started, tuple(events))
+
+
+def _controller_takes(controller: Callable[[Master], bool] | None, master: Master, error: MasterError) -> bool:
+    """Whether the controller ends the run on this failed step itself (its optional `step_failed(master, error)`
+    returns True: a learner's episode ends there), instead of the run failing."""
+    step_failed = getattr(controller, "step_failed", None)
+    return step_failed is not None and bool(step_failed(master, error))
 
 
 def _logged_end(master: Master, sampler: Sampler, metrics: LiveMetrics, writer: McapLog | None) -> bool:

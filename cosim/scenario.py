@@ -8,14 +8,17 @@ ranges, presets, log channels).
 
 from __future__ import annotations
 
+import copy
 import difflib
 import math
 import re
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
+
+import tomli_w
 
 from components.errors import ScenarioError
 from components.hooks import StartValue
@@ -404,3 +407,46 @@ def load_scenario(path: Path | str) -> Scenario:
         raise ScenarioError(str(path), "", f"is not UTF-8 text (byte {error.start} is {bad!r}); a scenario is a "
                                            "TOML file") from None
     return parse_scenario(text, str(path))
+
+
+#: A value of `scenario_variant` that removes its key.
+REMOVE = object()
+
+
+def scenario_variant(base: Scenario, changes: Mapping[str, Any], name: str | None = None) -> Scenario:
+    """`base` with `changes` applied and parsed again: dotted key paths -> new values (`REMOVE` deletes the
+    key), e.g. {"learning.episode_steps": 20, "components.robot.parameters.sub_step": 0.002}. Missing tables
+    on the way are created; a key nobody reads (a renamed or misspelt one) is refused by the same checks as in a
+    file (here for the scenario's own keys, by `resolve` for FMU variables and presets, by the learning config
+    for `[learning]`). The variant keeps the base's path (relative paths stay relative to it); its text, stored
+    in logs and checkpoints, is the changed TOML with a comment naming the base and the changes."""
+    data = tomllib.loads(base.text)
+    for key_path, value in changes.items():
+        *tables, leaf = _key_parts(key_path, base)
+        table = data
+        for i, part in enumerate(tables):
+            table = table.setdefault(part, {})
+            if not isinstance(table, dict):
+                raise ScenarioError(str(base.path), ".".join(tables[:i + 1]), f"is not a table; cannot set {key_path}")
+        if value is REMOVE:
+            if leaf not in table:
+                raise ScenarioError(str(base.path), key_path, "cannot be removed: the scenario does not set it")
+            del table[leaf]
+        else:
+            table[leaf] = copy.deepcopy(value)
+    if name is not None:
+        data["name"] = name
+    described = ", ".join(f"{k} = {'(removed)' if v is REMOVE else _short(v)}" for k, v in changes.items())
+    header = f"# variant of {base.path}" + (f": {described}" if described else "") + "\n"
+    try:
+        text = header.replace("\n", " ").rstrip() + "\n" + tomli_w.dumps(data)
+    except (TypeError, ValueError) as error:
+        raise ScenarioError(str(base.path), "", f"the variant cannot be written as TOML ({error})") from None
+    return parse_scenario(text, str(base.path))
+
+
+def _key_parts(key_path: str, base: Scenario) -> list[str]:
+    parts = key_path.split(".")
+    if not key_path or any(not part for part in parts):
+        raise ScenarioError(str(base.path), key_path, "is not a dotted key path (e.g. experiment.stop)")
+    return parts

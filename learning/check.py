@@ -18,9 +18,10 @@ import gymnasium
 import numpy as np
 import torch
 
+from learning.backends import LocalRollouts
 from learning.config import DdpgConfig
 from learning.ddpg import Ddpg
-from learning.train import LocalRollouts, Trainer
+from learning.train import Trainer
 
 PENDULUM_STEPS = 20_000
 PENDULUM_TARGET_RETURN = -250.0

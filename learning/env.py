@@ -25,20 +25,12 @@ import numpy as np
 
 from components.cpg.equations import CpgParameters, numeric_pattern
 from components.cpg.gaits import GAITS
-from components.errors import HexapodError, MasterError
+from components.errors import HexapodError
 from cosim.master import Master, SystemState
 from cosim.system import System, load_system
 from learning.config import LearningConfig, parse_learning
-from learning.features import (
-    OBSERVATION_LIMIT,
-    Observer,
-    Reading,
-    action_values,
-    observation,
-    observation_size,
-    reward_terms,
-    safety_event,
-)
+from learning.features import OBSERVATION_LIMIT, Reading, observation, observation_size, reward_terms
+from learning.period import ActionPeriods, instance_of_kind
 
 
 def mean_action_values(config: LearningConfig, actions: list[np.ndarray]) -> dict[str, float]:
@@ -86,14 +78,6 @@ class EpisodeTotals:
                 "mean_action": self.mean_action()}
 
 
-def instance_of_kind(system: System, kind: str) -> str:
-    found = system.of_kind(kind)
-    if not found:
-        raise HexapodError(f"{system.scenario.path}: learning needs a '{kind}' component; the scenario has: "
-                           f"{', '.join(c.name for c in system.components)}")
-    return found[0].name
-
-
 class HexapodEnv(gymnasium.Env):
     """gymnasium.Env of a learning scenario; `close()` frees the FMUs."""
 
@@ -109,15 +93,11 @@ class HexapodEnv(gymnasium.Env):
         self.config = config or parse_learning(self.system.scenario)
         self.robot = instance_of_kind(self.system, "robot")
         self.cpg = instance_of_kind(self.system, "cpg")
-        experiment = self.system.scenario.experiment
-        self.steps_per_action = round(self.config.action_period_s / experiment.step_s)
-        if abs(self.steps_per_action * experiment.step_s - self.config.action_period_s) > 1e-9:
-            raise HexapodError(f"{self.system.scenario.path}: learning.action_period = "
-                               f"{self.config.action_period_s} s is not a whole number of {experiment.step_s} s steps")
         self.master = Master(self.system)
         try:
             self._check_actions()
-            self.observer = Observer(self.master, self.robot, self.cpg)
+            self.periods = ActionPeriods(self.master, self.config)
+            self.observer = self.periods.observer
             self._start_state = self.master.save_state()
         except BaseException:
             self.master.close()
@@ -126,10 +106,8 @@ class HexapodEnv(gymnasium.Env):
         self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (n,), np.float32)
         self.observation_space = gymnasium.spaces.Box(-OBSERVATION_LIMIT, OBSERVATION_LIMIT,
                                                       (observation_size(n, self.config.realised_phase),), np.float32)
-        self._initial_action = np.array([spec.normalized(float(self.master.get(spec.component, spec.variable)))
-                                         for spec in self.config.actions], dtype=np.float32)
+        self._initial_action = self.periods.initial_action()
         self._episode_step = 0
-        self._window = 0
         self._last_action = self._initial_action.copy()
         self._start: Reading | None = None
         self._before: Reading | None = None
@@ -157,27 +135,15 @@ class HexapodEnv(gymnasium.Env):
             self.master.reset(self._random_start_values())
         self._episode_step = 0
         self._last_action = self._initial_action.copy()
-        self._new_window()
+        self.periods.new_window()
         self._start = self._before = self.observer.read()
         self._episode = EpisodeTotals(self.config)
         return self._observation(self._start), {}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        action = np.clip(np.asarray(action, dtype=np.float32).reshape(self.action_space.shape), -1.0, 1.0)
-        values = action_values(self.config, action)
-        for name, value in values.items():
-            component, variable = name.split(".", 1)
-            self.master.set(component, variable, value)
+        action, values = self.periods.apply(action)
         self._last_action = action
-        self._new_window()
-        event = None
-        try:
-            for _ in range(self.steps_per_action):
-                self.master.step()
-        except MasterError as error:   # the physics left its valid region: an unrecoverable state
-            event = f"instability: {error.cause[:120]}"
-        after = self.observer.read()
-        event = event or safety_event(after, self.config.safety)
+        after, event = self.periods.end(self.periods.run())
         terminated = event is not None
         terms = reward_terms(self._before, after, self._start, self.observer.slope_rad, self.config.reward,
                              self.config.safety, terminated)
@@ -203,11 +169,6 @@ class HexapodEnv(gymnasium.Env):
     def _observation(self, reading: Reading) -> np.ndarray:
         return observation(reading, self._start or reading, self._last_action, self.observer.slope_rad,
                            self.config.realised_phase)
-
-    def _new_window(self) -> None:
-        """Restart the robot's window statistics (peaks, clearance, falls) for the coming period."""
-        self._window += 1
-        self.master.set(self.robot, "monitor_window", self._window)
 
     def _random_start_values(self) -> dict[str, dict[str, object]]:
         """CPG phases off the gait's pattern, base start height and yaw: drawn from self.np_random."""
@@ -240,7 +201,7 @@ class HexapodEnv(gymnasium.Env):
         state = self.master.save_state()
         return {"step_index": state.step_index, "fmu_states": state.fmu_states,
                 "rng": self.np_random.bit_generator.state, "episode_step": self._episode_step,
-                "window": self._window, "last_action": self._last_action.copy(), "start": self._start,
+                "window": self.periods.window, "last_action": self._last_action.copy(), "start": self._start,
                 "before": self._before, "episode": copy.deepcopy(self._episode)}
 
     def set_own_state(self, states: list[dict[str, Any]]) -> None:
@@ -250,6 +211,6 @@ class HexapodEnv(gymnasium.Env):
     def set_state(self, state: dict[str, Any]) -> None:
         self.master.restore_state(SystemState(state["step_index"], state["fmu_states"]))
         self.np_random.bit_generator.state = state["rng"]
-        self._episode_step, self._window = state["episode_step"], state["window"]
+        self._episode_step, self.periods.window = state["episode_step"], state["window"]
         self._last_action, self._start, self._before = state["last_action"], state["start"], state["before"]
         self._episode = copy.deepcopy(state["episode"])

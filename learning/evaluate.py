@@ -14,16 +14,17 @@ from typing import Any
 
 import numpy as np
 
-from components.errors import HexapodError
+from components.errors import MasterError, ScenarioError
 from cosim.master import Master
 from cosim.run import RunResult, run_scenario
-from cosim.scenario import parse_scenario
+from cosim.scenario import load_scenario
 from cosim.system import System, resolve
+from learning.checkpoint import Checkpoint
 from learning.config import LearningConfig, ResetConfig, parse_learning
 from learning.ddpg import Ddpg
-from learning.env import HexapodEnv, instance_of_kind, mean_action_values
-from learning.features import Observer, action_values, observation, safety_event
-from learning.train import load_checkpoint
+from learning.env import HexapodEnv, mean_action_values
+from learning.features import Reading, action_values, observation
+from learning.period import ActionPeriods, instability_event
 
 #: The settled velocity is the mean over the second half of an evaluation episode: the first half carries the
 #: start (the policy's first actions, the body's first strides; without the CPG's limb relock also the limb
@@ -60,89 +61,74 @@ class GreedyEvaluator:
 
 
 class PolicyController:
-    """`run_scenario`'s controller: every action period, the observation of the env and the actor's action."""
+    """`run_scenario`'s controller: at every action period's boundary, the env's observation and the actor's
+    action, applied through the same `ActionPeriods` as the env; a safety event or a failed step ends the run."""
 
     def __init__(self, master: Master, learner: Ddpg, config: LearningConfig) -> None:
-        system = master.system
-        self.master, self.learner, self.config = master, learner, config
-        self.robot, self.cpg = instance_of_kind(system, "robot"), instance_of_kind(system, "cpg")
-        self.observer = Observer(master, self.robot, self.cpg)
-        self.steps_per_action = round(config.action_period_s / system.scenario.experiment.step_s)
-        self.last_action = np.array([spec.normalized(float(master.get(spec.component, spec.variable)))
-                                     for spec in config.actions], dtype=np.float32)
-        self.start = None
-        self.window = 0
+        self.learner, self.config = learner, config
+        self.periods = ActionPeriods(master, config)
+        self.last_action = self.periods.initial_action()
+        self.start: Reading | None = None
         self.actions: list[np.ndarray] = []
         self.termination = ""
 
     def __call__(self, master: Master) -> bool:
         """At each communication point; True stops the run (a Table 7 event)."""
-        if master.step_index % self.steps_per_action:
+        if master.step_index % self.periods.steps_per_action:
             return False
-        reading = self.observer.read()
+        reading, event = self.periods.end()
         if self.start is None:
             self.start = reading
-        elif (event := safety_event(reading, self.config.safety)) is not None:
+        elif event is not None:
             self.termination = event
             return True
-        obs = observation(reading, self.start, self.last_action, self.observer.slope_rad, self.config.realised_phase)
-        action = self.learner.act(obs[None, :], explore=False)[0]
-        for name, value in action_values(self.config, action).items():
-            component, variable = name.split(".", 1)
-            master.set(component, variable, value)
-        self.window += 1
-        master.set(self.robot, "monitor_window", self.window)
-        self.last_action = action
-        self.actions.append(action)
+        obs = observation(reading, self.start, self.last_action, self.periods.observer.slope_rad,
+                          self.config.realised_phase)
+        self.last_action, _ = self.periods.apply(self.learner.act(obs[None, :], explore=False)[0])
+        self.actions.append(self.last_action)
         return False
+
+    def step_failed(self, master: Master, error: MasterError) -> bool:
+        """The physics left its valid region: the episode ends there, as in the env (run_scenario logs it)."""
+        self.termination = instability_event(error)
+        return True
 
     def mean_action(self) -> dict[str, float]:
         return mean_action_values(self.config, self.actions) if self.actions else action_values(self.config,
                                                                                                self.last_action)
 
 
-def learner_from_checkpoint(payload: dict, n_obs: int, n_actions: int, config: LearningConfig) -> Ddpg:
-    learner = Ddpg(n_obs, n_actions, config.ddpg, 0)
-    learner.actor.load_state_dict(payload["learner"]["actor"])
-    return learner
-
-
-def evaluate_checkpoint(checkpoint: Path, scenario: Path | None = None, log_path: Path | None = None,
+def evaluate_checkpoint(checkpoint_path: Path, scenario_path: Path | None = None, log_path: Path | None = None,
                         log: bool = True, progress: Any = None) -> tuple[System, RunResult, dict[str, float], str]:  # noqa: ANN401
-    """One deterministic episode of a checkpoint's policy, on its training scenario or on `scenario`; the
+    """One deterministic episode of a checkpoint's policy, on its training scenario or on `scenario_path`; the
     run's system and result, the mean action, and the termination ("" if it ran its whole length)."""
-    payload = load_checkpoint(checkpoint)
-    if scenario is not None:
-        text, path = _read(scenario), str(scenario)
-    else:
-        text, path = payload["meta"]["scenario_text"], payload["meta"]["scenario_path"]
-    system = resolve(parse_scenario(text, path))
-    if log and not system.scenario.logging.enabled:      # a learning scenario logs no runs; its evaluation does
-        scenario = dataclasses.replace(system.scenario,
-                                       logging=dataclasses.replace(system.scenario.logging, enabled=True))
-        system = dataclasses.replace(system, scenario=scenario)
-    config = parse_learning(system.scenario)
-    trained = parse_learning(parse_scenario(payload["meta"]["scenario_text"], payload["meta"]["scenario_path"]))
+    checkpoint = Checkpoint.load(checkpoint_path)
+    trained_scenario = checkpoint.scenario()
+    scenario = load_scenario(scenario_path) if scenario_path is not None else trained_scenario
+    if log and not scenario.logging.enabled:      # a learning scenario logs no runs; its evaluation does
+        scenario = dataclasses.replace(scenario, logging=dataclasses.replace(scenario.logging, enabled=True))
+    system = resolve(scenario)
+    config = parse_learning(scenario)
+    trained = parse_learning(trained_scenario)
     if trained.actions != config.actions or trained.realised_phase != config.realised_phase:
-        raise HexapodError(f"{path}: its [learning] actions or observation differ from those the policy was "
-                           f"trained with ({', '.join(f'{a.input} [{a.low:g}, {a.high:g}]' for a in trained.actions)})")
-    n_obs = payload["learner"]["actor"]["net.0.weight"].shape[1]
-    learner = learner_from_checkpoint(payload, n_obs, len(config.actions), trained)
+        raise ScenarioError(str(scenario.path), "learning.actions",
+                            "its actions or observation differ from those the policy was trained with "
+                            f"({', '.join(f'{a.input} [{a.low:g}, {a.high:g}]' for a in trained.actions)})")
+    learner = checkpoint.actor(len(config.actions), trained.ddpg)
     holder: dict[str, PolicyController] = {}
 
-    def controller(master: Master) -> bool:
-        if "policy" not in holder:
-            holder["policy"] = PolicyController(master, learner, config)
-        return holder["policy"](master)
+    class Controller:
+        """Makes the policy controller on the first call, when the run's master exists."""
+
+        def __call__(self, master: Master) -> bool:
+            if "policy" not in holder:
+                holder["policy"] = PolicyController(master, learner, config)
+            return holder["policy"](master)
+
+        def step_failed(self, master: Master, error: MasterError) -> bool:
+            return "policy" in holder and holder["policy"].step_failed(master, error)
 
     stop = config.episode_steps * config.action_period_s + system.scenario.experiment.start_s
-    result = run_scenario(system, stop, log_path, log, progress=progress, controller=controller)
+    result = run_scenario(system, stop, log_path, log, progress=progress, controller=Controller())
     policy = holder.get("policy")
     return system, result, policy.mean_action() if policy else {}, policy.termination if policy else ""
-
-
-def _read(path: Path) -> str:
-    try:
-        return path.read_text()
-    except OSError as error:
-        raise HexapodError(f"{path}: cannot be read ({error.strerror})") from None

@@ -23,7 +23,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
-import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -48,14 +47,6 @@ def require_ray(address: str | None = None) -> Any:  # noqa: ANN401 - the ray mo
         ray.init(address=address, include_dashboard=False, log_to_driver=False, logging_level="ERROR",
                  runtime_env={"py_modules": _our_packages(), "excludes": ["__pycache__", "*.pyc"]})
     return ray
-
-
-def process_start_method() -> str:
-    """How the local backend starts its worker processes: "fork" (fast: the parent's FMUs and imports are
-    inherited), but "forkserver" once Ray runs in this process, whose threads a forked child cannot shut down
-    (it crashes at exit). Imports Ray only if it is already imported."""
-    ray = sys.modules.get("ray")
-    return "forkserver" if ray is not None and ray.is_initialized() else "fork"
 
 
 def _our_packages() -> list[str]:
@@ -108,7 +99,7 @@ def sweep_points(system: System, points: list[dict[str, float]], stop_s: float, 
 
     @ray.remote(max_retries=TASK_RETRIES, num_cpus=1)
     def run(system_arg: System, fmus: dict[str, Any], values: dict[str, float]) -> dict:  # noqa: ANN401
-        from learning.sweep import run_point
+        from learning.sweep_point import run_point
 
         _die_once_for_the_failure_test()
         return run_point(values, stop_s, materialize(system_arg, _fetch(ray, fmus)))
@@ -140,7 +131,7 @@ def _die_once_for_the_failure_test() -> None:
 
 
 class RayRollouts:
-    """K rollout workers as Ray actors, the LocalRollouts interface (same-step autoreset, batched infos)."""
+    """K rollout workers as Ray actors, the `backends.Rollouts` interface (same-step autoreset, batched infos)."""
 
     def __init__(self, system: System, n_workers: int, address: str | None = None) -> None:
         from gymnasium.vector import VectorEnv
@@ -265,7 +256,7 @@ def _env_actor(ray: Any) -> Any:  # noqa: ANN401 - a Ray actor class
                 return self.env.get_state()
 
             def set_own_state(self, state: dict) -> None:
-                self.env.set_own_state(state)
+                self.env.set_state(state)
 
             def close(self) -> None:
                 self.env.close()

@@ -21,14 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from components.errors import HexapodError
-from cosim.master import Master
-from cosim.run import run_scenario
-from cosim.system import System, load_system
+from cosim.scenario import Scenario
+from cosim.system import System, resolve
+from learning.backends import process_start_method
 from learning.config import parse_learning
-from learning.env import instance_of_kind
-
-#: Set in each worker process by `_init_worker`.
-_WORKER_SYSTEM: System | None = None
+from learning.sweep_point import init_worker, run_point
 
 
 @dataclass(frozen=True)
@@ -76,41 +73,7 @@ def grid_axes(system: System, mu: str | None = None, phase_deg: str | None = Non
     return a, b
 
 
-def _init_worker(scenario_path: str) -> None:
-    global _WORKER_SYSTEM
-    _WORKER_SYSTEM = load_system(scenario_path)
-
-
-def run_point(values: dict[str, float], stop_s: float, system: System | None = None) -> dict:
-    """One grid point: the scenario with `values` ("instance.variable" -> value) as start values."""
-    system = system or _WORKER_SYSTEM
-    components = []
-    for component in system.components:
-        mine = {name.split(".", 1)[1]: v for name, v in values.items() if name.split(".", 1)[0] == component.name}
-        components.append(dataclasses.replace(component, start_values={**component.start_values, **mine})
-                          if mine else component)
-    start_s = system.scenario.experiment.start_s
-    half_step = round((stop_s - start_s) / 2 / system.scenario.experiment.step_s)
-    robot = instance_of_kind(system, "robot")
-    x: dict[int, float] = {}
-
-    def note_x(master: Master) -> bool:     # the base's x at the start and halfway
-        if master.step_index in (0, half_step):
-            x[master.step_index] = float(master.get(robot, "base_position")[0])
-        return False
-
-    result = run_scenario(dataclasses.replace(system, components=tuple(components)), stop_s, log=False,
-                          controller=note_x)
-    m = result.main_metrics
-    settled = (x[0] + m.distance_m - x[half_step]) / ((stop_s - start_s) / 2) if half_step in x else 0.0
-    return {"action": values, "forward_velocity_cm_per_s": m.forward_velocity_cm_per_s,
-            "settled_velocity_cm_per_s": settled * 100,
-            "mechanical_energy_j": m.mechanical_energy_j, "cost_of_transport": m.cost_of_transport,
-            "lateral_drift_cm": m.lateral_drift_m * 100, "fell": m.fell, "max_joint_speed_rad_per_s":
-            m.max_joint_speed_rad_per_s}
-
-
-def sweep(scenario_path: Path, axes: tuple[Axis, Axis], stop_s: float, workers: int,
+def sweep(scenario: Scenario, axes: tuple[Axis, Axis], stop_s: float, workers: int,
           progress: Callable[[int, int], None] | None = None, backend: str = "local", address: str | None = None,
           store: Path | None = None) -> dict:
     """Every grid point, in `workers` local processes or as Ray tasks (`backend` "ray", `address` a cluster);
@@ -119,8 +82,8 @@ def sweep(scenario_path: Path, axes: tuple[Axis, Axis], stop_s: float, workers: 
     points already there."""
     points = [{axes[0].input: float(a), axes[1].input: float(b)} for a in axes[0].values for b in axes[1].values]
     results: list[dict | None] = [None] * len(points)
-    system = load_system(scenario_path)             # builds the FMUs if needed, so their hashes are current
-    header = {"scenario_sha256": hashlib.sha256(Path(scenario_path).read_bytes()).hexdigest(), "stop_s": stop_s,
+    system = resolve(scenario)                       # builds the FMUs if needed, so their hashes are current
+    header = {"scenario_sha256": hashlib.sha256(scenario.text.encode()).hexdigest(), "stop_s": stop_s,
               "fmus_sha256": {c.name: hashlib.sha256(c.fmu_path.read_bytes()).hexdigest() for c in system.components},
               "points": points}
     writer = _Store(store, header, results) if store else None
@@ -145,10 +108,8 @@ def sweep(scenario_path: Path, axes: tuple[Axis, Axis], stop_s: float, workers: 
                      on_result=lambda j, result: arrived(todo[j], result))
     elif todo:
         run = functools.partial(run_point, stop_s=stop_s)
-        from learning.ray_backend import process_start_method
-
         context = multiprocessing.get_context(process_start_method())
-        with context.Pool(workers, initializer=_init_worker, initargs=(str(scenario_path),)) as pool:
+        with context.Pool(workers, initializer=init_worker, initargs=(scenario,)) as pool:
             for i, result in zip(todo, pool.imap(run, [points[i] for i in todo]), strict=True):
                 arrived(i, result)
     return report(results, axes, stop_s)  # type: ignore[arg-type]

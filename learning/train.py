@@ -8,9 +8,8 @@ round: K updates per worker step, bounded and logged as `staleness_updates`). Th
 fixed by the seed and K, so the same seed and worker count give the same learning curve, and a
 run resumed from a checkpoint continues exactly as an uninterrupted one.
 
-Checkpoints (`DIR/checkpoint-<episode>.pt`, `DIR/final.pt`, and on Ctrl-C `DIR/interrupted.pt`)
-hold the learner (networks, optimisers, buffer, generators), every worker's co-simulation state and
-the episode history.
+Checkpoints (`DIR/checkpoint-<episode>.pt`, `DIR/final.pt`, and on Ctrl-C `DIR/interrupted.pt`):
+checkpoint.py. Where the workers run: backends.py (local processes) and ray_backend.py.
 """
 
 from __future__ import annotations
@@ -28,52 +27,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from components.errors import HexapodError
-from learning.config import DdpgConfig, LearningConfig, parse_learning
+from cosim.scenario import Scenario
+from learning.backends import LocalRollouts, Rollouts, make_env
+from learning.checkpoint import Checkpoint, training_meta
+from learning.config import DdpgConfig, parse_learning
 from learning.ddpg import Ddpg
 from learning.training_log import UPDATE_LOG_EVERY, TrainingLog
-
-CHECKPOINT_VERSION = 1
-
-
-def make_env(scenario_path: str, scenario_text: str, worker: int) -> Any:  # noqa: ANN401 - a gymnasium.Env
-    """The HexapodEnv of rollout worker `worker` (in its own process; Ctrl-C is left to the trainer)."""
-    from cosim.scenario import parse_scenario
-    from cosim.system import resolve
-    from learning.env import HexapodEnv
-
-    return HexapodEnv(resolve(parse_scenario(scenario_text, scenario_path)), ignore_interrupts=True, worker=worker)
-
-
-class LocalRollouts:
-    """K worker processes on this machine (gymnasium AsyncVectorEnv, autoreset in the same step)."""
-
-    def __init__(self, env_fns: list[Callable[[], Any]]) -> None:
-        from gymnasium.vector import AsyncVectorEnv, AutoresetMode
-
-        from learning.ray_backend import process_start_method
-
-        self.envs = AsyncVectorEnv(env_fns, autoreset_mode=AutoresetMode.SAME_STEP, context=process_start_method())
-        self.n = len(env_fns)
-        self.n_actions = int(np.prod(self.envs.single_action_space.shape))
-
-    def reset(self, seeds: list[int]) -> np.ndarray:
-        return self.envs.reset(seed=seeds)[0]
-
-    def step_async(self, actions: np.ndarray) -> None:
-        self.envs.step_async(actions)
-
-    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
-        return self.envs.step_wait()
-
-    def get_states(self) -> list[dict]:
-        return list(self.envs.call("get_state"))
-
-    def set_states(self, states: list[dict]) -> None:
-        self.envs.call("set_own_state", states)
-
-    def close(self) -> None:
-        self.envs.close()
 
 
 @dataclass
@@ -102,7 +61,7 @@ class TrainResult:
 class Trainer:
     """The pipelined DDPG loop over K rollouts (any gymnasium env with a [-1, 1] Box action space)."""
 
-    def __init__(self, rollouts: Any, config: DdpgConfig, seed: int, seconds_per_step: float = 1.0,  # noqa: ANN401
+    def __init__(self, rollouts: Rollouts, config: DdpgConfig, seed: int, seconds_per_step: float = 1.0,  # noqa: ANN401
                  log: TrainingLog | None = None, checkpoints: tuple[Path, int] | None = None,
                  meta: dict | None = None, evaluation: tuple[Callable[[Ddpg], dict], int] | None = None) -> None:
         """`seconds_per_step`: simulated time of one env step (the logs' clock); `checkpoints`: (folder, every
@@ -115,12 +74,12 @@ class Trainer:
         self.state = TrainState(obs=obs, returns=np.zeros(self.k))
         self._started = time.perf_counter()
 
-    def restore(self, payload: dict) -> None:
+    def restore(self, checkpoint: Checkpoint) -> None:
         """Continue from a checkpoint (its learner, workers, counters)."""
-        self.learner.load_state_dict(payload["learner"])
-        self.rollouts.set_states(payload["env_states"])
-        self.state = TrainState(payload["global_step"], list(payload["episodes"]), payload["obs"],
-                                payload["returns"], payload["wall_s"])
+        self.learner.load_state_dict(checkpoint.learner)
+        self.rollouts.set_states(checkpoint.env_states)
+        self.state = TrainState(checkpoint.global_step, list(checkpoint.episodes), checkpoint.obs,
+                                checkpoint.returns, checkpoint.wall_s)
         self._started = time.perf_counter() - self.state.wall_s
 
     def run(self, target_episodes: int, progress: Callable[[dict, int], None] | None = None) -> bool:
@@ -189,25 +148,9 @@ class Trainer:
 
     def save(self, path: Path) -> Path:
         """A checkpoint of everything (learner, workers, counters) at the end of the current round."""
-        from cosim.interrupts import deferred_interrupts
-
         self.state.wall_s = time.perf_counter() - self._started
-        payload = {"version": CHECKPOINT_VERSION, "learner": self.learner.state_dict(),
-                   "global_step": self.state.global_step, "episodes": self.state.episodes, "obs": self.state.obs,
-                   "returns": self.state.returns, "env_states": self.rollouts.get_states(), "meta": self.meta,
-                   "wall_s": self.state.wall_s}
-        partial = path.with_suffix(".pt.partial")
-        with deferred_interrupts():
-            torch.save(payload, partial)
-            partial.replace(path)
-        return path
-
-
-def _metadata(scenario_path: str, scenario_text: str, config: LearningConfig, seed: int, workers: int) -> dict:
-    import json
-
-    return {"scenario_path": scenario_path, "scenario_text": scenario_text, "seed": str(seed),
-            "workers": str(workers), "learning": json.dumps(asdict(config), default=str)}
+        return Checkpoint(self.learner.state_dict(), self.state.global_step, self.state.episodes, self.state.obs,
+                          self.state.returns, self.rollouts.get_states(), self.meta, self.state.wall_s).save(path)
 
 
 def env_entry(vectorised: dict, i: int) -> dict:
@@ -222,18 +165,6 @@ def env_entry(vectorised: dict, i: int) -> dict:
             item = value[i]
             entry[key] = item.item() if isinstance(item, np.generic) else item
     return entry
-
-
-def load_checkpoint(path: Path) -> dict:
-    if not path.is_file():
-        raise HexapodError(f"{path}: no such checkpoint")
-    try:
-        payload = torch.load(path, weights_only=False)
-    except Exception as error:  # noqa: BLE001 - torch raises many kinds for a bad file
-        raise HexapodError(f"{path}: not a readable checkpoint ({error})") from None
-    if not isinstance(payload, dict) or payload.get("version") != CHECKPOINT_VERSION:
-        raise HexapodError(f"{path}: not a hexapod training checkpoint (version {CHECKPOINT_VERSION})")
-    return payload
 
 
 class _StopFlag:
@@ -256,33 +187,35 @@ class _StopFlag:
             signal.signal(signal.SIGINT, self._previous)
 
 
-def train(scenario_path: str, scenario_text: str, episodes: int | None = None, workers: int | None = None,
+def train(scenario: Scenario | None, episodes: int | None = None, workers: int | None = None,
           out_dir: Path = Path("runs/train"), resume: Path | None = None,
-          progress: Callable[[dict, int], None] | None = None, rollouts_factory: Callable | None = None,
+          progress: Callable[[dict, int], None] | None = None,
+          rollouts_factory: Callable[[list[Callable[[], Any]]], Rollouts] | None = None,
           backend: str = "local", address: str | None = None) -> TrainResult:
-    """Train on a scenario until `episodes` episodes are done (default: its [learning] episodes); the training
-    log, checkpoints and final.pt go to `out_dir`. `backend` "ray" puts the rollout workers on Ray actors
+    """Train on a parsed scenario until `episodes` episodes are done (default: its [learning] episodes); the
+    training log, checkpoints and final.pt go to `out_dir`. With `resume`, the checkpoint's own scenario and
+    worker count are used (`scenario` may be None). `backend` "ray" puts the rollout workers on Ray actors
     (learning/ray_backend.py; `address` joins an existing cluster)."""
-    from cosim.scenario import parse_scenario
     from cosim.system import resolve
     from learning.evaluate import GreedyEvaluator
 
-    payload = load_checkpoint(resume) if resume else None
-    if payload is not None:
-        scenario_path, scenario_text = payload["meta"]["scenario_path"], payload["meta"]["scenario_text"]
-    scenario = parse_scenario(scenario_text, scenario_path)
+    checkpoint = Checkpoint.load(resume) if resume else None
+    if checkpoint is not None:
+        scenario = checkpoint.scenario()
+    if scenario is None:
+        raise ValueError("train() needs a scenario or a checkpoint to resume")
     config = parse_learning(scenario)
-    k = int(payload["meta"]["workers"]) if payload else (workers or config.workers)
+    k = checkpoint.workers if checkpoint else (workers or config.workers)
     target = episodes or config.episodes
     torch.set_num_threads(1)
     out_dir.mkdir(parents=True, exist_ok=True)
-    meta = _metadata(scenario_path, scenario_text, config, scenario.seed, k)
+    meta = training_meta(scenario, config, k)
     if backend == "ray":
         from learning.ray_backend import RayRollouts
 
         rollouts = RayRollouts(resolve(scenario), k, address)
     else:
-        env_fns = [functools.partial(make_env, scenario_path, scenario_text, i) for i in range(k)]
+        env_fns = [functools.partial(make_env, scenario, i) for i in range(k)]
         rollouts = (rollouts_factory or LocalRollouts)(env_fns)
     try:
         with contextlib.ExitStack() as stack, TrainingLog(out_dir / "training.mcap", meta) as log:
@@ -292,8 +225,8 @@ def train(scenario_path: str, scenario_text: str, episodes: int | None = None, w
             trainer = Trainer(rollouts, config.ddpg, scenario.seed, config.action_period_s, log,
                               (out_dir, config.checkpoint_every), meta,
                               (evaluator, config.evaluate_every) if evaluator else None)
-            if payload is not None:
-                trainer.restore(payload)
+            if checkpoint is not None:
+                trainer.restore(checkpoint)
             for record in trainer.state.episodes:         # a resumed log holds the whole history
                 log.episode(record["global_step"] * config.action_period_s, record)
             finished = trainer.run(target, progress)

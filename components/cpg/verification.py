@@ -432,7 +432,7 @@ def check_steering(fmu_path: Path) -> Iterator[Check]:
 
 
 def all_checks(fmu_path: Path, basin_samples: int = 40,
-               progress: Callable[[str], None] | None = None) -> list[Check]:
+               progress: Callable[[str], None] | None = None, **_: object) -> list[Check]:
     """Every CPG check, in the order of issue #2."""
     groups: list[CheckGroup] = [
         ("eq. (7) printed vs corrected", check_printed_oscillator),

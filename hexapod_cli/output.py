@@ -1,0 +1,78 @@
+"""What every command shares: the consoles, checked output paths, JSON files, the run summary and its table."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from rich.console import Console
+from rich.table import Table
+
+from components.errors import HexapodError
+
+if TYPE_CHECKING:
+    from cosim.run import RunResult
+    from cosim.system import System
+
+# Wide enough for the verify table when the output is a file or a pipe (rich defaults to 80 there).
+console = Console(width=None if sys.stdout.isatty() else 160)
+error_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
+
+
+def writable(path: Path, what: str) -> Path:
+    """`path` if a file can be written there (checked before the work that produces it), else HexapodError."""
+    if path.is_dir():
+        raise HexapodError(f"{path}: is a directory; {what} needs a file name")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise HexapodError(f"{path}: {what} cannot be written there ({error.strerror})") from None
+    if not os.access(path.parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise HexapodError(f"{path}: {what} cannot be written there (permission denied)")
+    return path
+
+
+def write_json(path: Path, data: object, what: str = "the JSON summary") -> None:
+    try:
+        writable(path, what).write_text(json.dumps(data, indent=2, default=str))
+    except OSError as error:
+        raise HexapodError(f"{path}: {what} cannot be written ({error.strerror})") from None
+
+
+def metrics_table(title: str, result: RunResult) -> Table:
+    """The summary table of a run: every instance's metrics, the timing, the log."""
+    table = Table(title=title)
+    table.add_column("metric")
+    table.add_column("value")
+    for instance, metrics in result.metrics.items():
+        for label, value in metrics.rows():
+            table.add_row(label if len(result.metrics) == 1 else f"{instance}: {label}", value)
+    table.add_row("simulated / wall time", f"{result.simulated_s:.2f} s / {result.wall_s:.2f} s "
+                                           f"(real-time factor {result.real_time_factor:.1f}; "
+                                           f"setup {result.setup_s * 1000:.0f} ms)")
+    table.add_row("log", str(result.log_path) if result.log_path else "(not logged)")
+    return table
+
+
+def run_summary(system: System, result: RunResult) -> dict:
+    """The JSON summary of a run (`hexapod run --json`): `metrics` of the first instance that has them,
+    and every instance's under `components`."""
+    main = result.main_metrics
+    return {"scenario": system.scenario.name, "scenario_path": str(system.scenario.path),
+            "log": str(result.log_path) if result.log_path else None, "simulated_s": result.simulated_s,
+            "wall_s": result.wall_s, "setup_s": result.setup_s, "real_time_factor": result.real_time_factor,
+            "metrics": main.as_dict() if main else None,
+            "components": {name: m.as_dict() for name, m in result.metrics.items()},
+            "events": [{"time_s": e.time_s, "kind": e.kind, "component": e.component, "detail": e.detail}
+                       for e in result.events]}
+
+
+def check_learning_section(system: System) -> None:
+    """A scenario's [learning] table is checked whatever the command (a typo there is a mistake too)."""
+    if system.scenario.learning:
+        from learning.config import parse_learning
+
+        parse_learning(system.scenario)

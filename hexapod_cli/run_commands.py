@@ -1,0 +1,172 @@
+"""`hexapod run`, `analyze` and `export-ssp`: scenarios through the master, logs back through the reader."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+from rich.markup import escape
+from rich.table import Table
+
+from components.errors import HexapodError
+from hexapod_cli.output import (
+    check_learning_section,
+    console,
+    error_console,
+    metrics_table,
+    run_summary,
+    writable,
+    write_json,
+)
+
+
+def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[argparse.Namespace], int]]:
+    run = commands.add_parser("run", help="run a scenario file (progress, summary table, MCAP log)",
+                              description="Run a scenario: co-simulate its FMUs, log to MCAP, print a summary.")
+    run.add_argument("scenario", type=Path, help="scenario file (scenarios/*.toml)")
+    run.add_argument("--stop-time", type=float, metavar="S", help="stop here instead of the scenario's stop time")
+    run.add_argument("--out", type=Path, metavar="LOG", help="log file (default logs/<scenario>-<time>.mcap)")
+    run.add_argument("--json", type=Path, metavar="SUMMARY", help="also write the summary as JSON")
+    run.add_argument("--no-log", action="store_true", help="do not write a log")
+
+    analyze = commands.add_parser("analyze", help="metrics and plots of one or more run logs",
+                                  description="Read MCAP logs: metrics table (a comparison for several logs) "
+                                              "and PNG plots.")
+    analyze.add_argument("logs", type=Path, nargs="+", metavar="LOG", help="MCAP log(s) written by hexapod run")
+    analyze.add_argument("--out", type=Path, metavar="DIR", help="plot directory (default <first log>-analysis)")
+    analyze.add_argument("--json", action="store_true", help="print the metrics as JSON instead of a table")
+
+    export = commands.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive",
+                                 description="Write SystemStructure.ssd and the FMUs (scalar interface) as an "
+                                             "SSP 1.0 archive that other importers (e.g. ecos) can run.")
+    export.add_argument("scenario", type=Path, help="scenario file")
+    export.add_argument("out", type=Path, metavar="OUT.ssp", help="archive to write")
+    return {"run": command_run, "analyze": command_analyze, "export-ssp": command_export_ssp}
+
+
+def command_run(args: argparse.Namespace) -> int:
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from cosim.run import Interrupted, run_scenario, stop_on_grid
+    from cosim.system import load_system
+
+    if args.json:
+        writable(args.json, "the JSON summary")         # before the run, not after it
+    with console.status(f"loading {args.scenario} (building FMUs if needed) ..."):
+        system = load_system(args.scenario)
+    check_learning_section(system)
+    for warning in system.warnings:
+        error_console.print(f"[yellow]warning:[/] {escape(warning)}")
+    experiment = system.scenario.experiment
+    stop = stop_on_grid(experiment, args.stop_time)
+    if stop.moved:
+        error_console.print(f"[yellow]note:[/] stop time {stop.requested_s:g} s is off the {experiment.step_s:g} s "
+                            f"communication grid; the run stops at {stop.stop_s:.10g} s")
+    columns = (TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.fields[t]:.2f} / {task.total} s"),
+               TimeRemainingColumn())
+    with Progress(*columns, console=console, transient=True) as bar:
+        task = bar.add_task(system.scenario.name, total=stop.stop_s - experiment.start_s, t=0.0)
+        try:
+            result = run_scenario(system, stop.stop_s, args.out, not args.no_log,
+                                  progress=lambda t: bar.update(task, completed=t - experiment.start_s, t=t))
+        except Interrupted as interrupt:
+            bar.stop()
+            where = f"; log closed: {interrupt.log_path}" if interrupt.log_path else ""
+            error_console.print(f"interrupted at t = {interrupt.time_s:.3f} s{where}")
+            return 130
+    console.print(metrics_table(f"hexapod run {system.scenario.name}", result))
+    if args.json:
+        write_json(args.json, run_summary(system, result))
+    return 0
+
+
+def command_analyze(args: argparse.Namespace) -> int:
+    from cosim.log_reader import read_log
+    from cosim.metrics import log_metrics
+    from cosim.plots import plot_all
+
+    if any(_is_training_log(path) for path in args.logs):
+        return _analyze_training(args)
+    logs = [read_log(path) for path in args.logs]
+    for log in logs:
+        if log.truncated:
+            error_console.print(f"[yellow]warning:[/] {log.path} is cut off (no footer); read up to its last "
+                                "complete chunk")
+    metrics = []
+    for log in logs:
+        found, warnings = log_metrics(log)
+        for warning in warnings:
+            error_console.print(f"[yellow]warning:[/] {escape(warning)}")
+        metrics.append(found)
+    out = args.out or args.logs[0].with_name(args.logs[0].stem + "-analysis")
+    plots = plot_all(logs, out)
+    if not plots and not any(metrics):
+        raise HexapodError(f"{args.logs[0]}: nothing to analyze (no channels of a known component or FMU outputs)")
+    if args.json:
+        print(json.dumps({"logs": [{"path": str(log.path), "scenario": log.scenario_name, "truncated": log.truncated,
+                                    "metrics": next(iter(m.values())).as_dict() if m else None,
+                                    "components": {name: r.as_dict() for name, r in m.items()}}
+                                   for log, m in zip(logs, metrics, strict=True)],
+                          "plots": [str(p) for p in plots]}, indent=2, default=str))
+        return 0
+    columns = sorted({(instance, tuple(label for label, _ in r.rows())) for m in metrics for instance, r in m.items()})
+    for instance, labels in columns:
+        table = Table(title=f"hexapod analyze: {instance}")
+        table.add_column("metric")
+        for log in logs:
+            table.add_column(f"{log.scenario_name}\n{log.path.name}")
+        for i, label in enumerate(labels):
+            table.add_row(label, *[m[instance].rows()[i][1] if instance in m else "-" for m in metrics])
+        console.print(table)
+    console.print(f"plots: {', '.join(p.name for p in plots)} in {out}")
+    return 0
+
+
+def _is_training_log(path: Path) -> bool:
+    """Whether the file is a log of `hexapod train` (its metadata, from the summary: no full read)."""
+    from mcap.reader import make_reader
+
+    if not path.is_file():
+        return False
+    try:
+        with path.open("rb") as stream:
+            return any(record.name == "training" for record in make_reader(stream).iter_metadata())
+    except Exception:  # noqa: BLE001 - a cut-off or foreign file is read as a run log, which reports it
+        return False
+
+
+def _analyze_training(args: argparse.Namespace) -> int:
+    """The learning curve of a training log (one log at a time)."""
+    from learning.plots import plot_learning_curve
+    from learning.training_log import read_training_log
+
+    if len(args.logs) != 1:
+        raise HexapodError("hexapod analyze takes one training log at a time")
+    metadata, episodes, _ = read_training_log(args.logs[0])
+    if not episodes:
+        raise HexapodError(f"{args.logs[0]}: a training log without episodes")
+    out = args.out or args.logs[0].with_name(args.logs[0].stem + "-analysis")
+    out.mkdir(parents=True, exist_ok=True)
+    plot = plot_learning_curve(episodes, out, f"{Path(metadata.get('scenario_path', '')).stem}: learning curve")
+    returns = [e["return"] for e in episodes]
+    if args.json:
+        print(json.dumps({"log": str(args.logs[0]), "episodes": len(episodes), "last_return": returns[-1],
+                          "best_return": max(returns), "plots": [str(plot)]}, indent=2))
+        return 0
+    console.print(f"{len(episodes)} episodes: return {returns[0]:.1f} (first) .. {returns[-1]:.1f} (last), best "
+                  f"{max(returns):.1f}; plot: {plot}")
+    return 0
+
+
+def command_export_ssp(args: argparse.Namespace) -> int:
+    from cosim.ssp import export_ssp
+    from cosim.system import load_system
+
+    writable(args.out, "the SSP archive")
+    with console.status(f"exporting {args.scenario} (building scalar-interface FMUs if needed) ..."):
+        system = load_system(args.scenario)
+        out = export_ssp(system, args.out)
+    console.print(f"{system.scenario.name}: SSP written to {out}")
+    return 0

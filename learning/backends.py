@@ -1,0 +1,83 @@
+"""Where rollouts run: the `Rollouts` interface the trainer steps, and the local backend (worker processes on
+this machine). The Ray backend (ray_backend.py) implements the same interface on Ray actors."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, Protocol
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from cosim.scenario import Scenario
+
+
+class Rollouts(Protocol):
+    """K environments stepped together (a gymnasium vector env's interface, autoreset in the same step)."""
+
+    n: int              #: K
+    n_actions: int
+
+    def reset(self, seeds: list[int]) -> np.ndarray:
+        """Observations (K, n_obs) of new episodes."""
+
+    def step_async(self, actions: np.ndarray) -> None:
+        """Start one step of every worker with actions (K, n_actions)."""
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """(obs, rewards, terminated, truncated, infos) of the step started; infos["discarded"] (K,) marks a
+        worker that died and whose episode is lost."""
+
+    def get_states(self) -> list[dict]:
+        """Every worker's state (HexapodEnv.get_state), for a checkpoint."""
+
+    def set_states(self, states: list[dict]) -> None:
+        """Continue every worker from a checkpoint's states."""
+
+    def close(self) -> None: ...
+
+
+def process_start_method() -> str:
+    """How local worker processes start: "fork" (fast: the parent's FMUs and imports are inherited), but
+    "forkserver" once Ray runs in this process, whose threads a forked child cannot shut down (it crashes at
+    exit). Looks at Ray only if it is already imported."""
+    ray = sys.modules.get("ray")
+    return "forkserver" if ray is not None and ray.is_initialized() else "fork"
+
+
+def make_env(scenario: Scenario, worker: int) -> Any:  # noqa: ANN401 - a gymnasium.Env
+    """The HexapodEnv of rollout worker `worker` (in its own process; Ctrl-C is left to the trainer)."""
+    from cosim.system import resolve
+    from learning.env import HexapodEnv
+
+    return HexapodEnv(resolve(scenario), ignore_interrupts=True, worker=worker)
+
+
+class LocalRollouts:
+    """K worker processes on this machine (gymnasium AsyncVectorEnv, autoreset in the same step)."""
+
+    def __init__(self, env_fns: list[Callable[[], Any]]) -> None:
+        from gymnasium.vector import AsyncVectorEnv, AutoresetMode
+
+        self.envs = AsyncVectorEnv(env_fns, autoreset_mode=AutoresetMode.SAME_STEP, context=process_start_method())
+        self.n = len(env_fns)
+        self.n_actions = int(np.prod(self.envs.single_action_space.shape))
+
+    def reset(self, seeds: list[int]) -> np.ndarray:
+        return self.envs.reset(seed=seeds)[0]
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self.envs.step_async(actions)
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        return self.envs.step_wait()
+
+    def get_states(self) -> list[dict]:
+        return list(self.envs.call("get_state"))
+
+    def set_states(self, states: list[dict]) -> None:
+        self.envs.call("set_own_state", states)
+
+    def close(self) -> None:
+        self.envs.close()

@@ -1,0 +1,80 @@
+"""The `hexapod` command as a user types it."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from tests.helpers import hexapod
+
+
+def test_version_and_help():
+    assert hexapod("--version").stdout.startswith("hexapod ")
+    for command in ("build", "verify", "run", "analyze", "export-ssp", "bench", "train", "evaluate", "sweep"):
+        result = hexapod(command, "--help")
+        assert result.returncode == 0, command
+        assert "usage: hexapod" in result.stdout
+
+
+def test_build_is_cached(cpg_fmu_path):
+    result = hexapod("build", "cpg")
+    assert result.returncode == 0
+    assert "cpg: up to date" in result.stdout
+
+
+def test_unknown_component_is_a_clear_error():
+    result = hexapod("build", "tail")
+    assert result.returncode == 1
+    assert "unknown component(s) tail" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+@pytest.mark.slow
+def test_verify_cpg_passes_and_writes_json(tmp_path: Path, cpg_fmu_path):
+    out = tmp_path / "verify.json"
+    result = hexapod("verify", "cpg", "--json", str(out), "--basin-samples", "5")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "0 failed" in result.stdout
+    report = json.loads(out.read_text())
+    checks = report["components"]["cpg"]["checks"]
+    assert report["passed"] and len(checks) >= 30
+    names = " ".join(c["name"] for c in checks)
+    for topic in ("as printed", "Floquet", "phase locking", "CasADi", "unstable", "basin"):
+        assert topic in names
+
+
+def test_verify_robot_passes_and_writes_json(tmp_path: Path, cpg_fmu_path, robot_fmu_path):
+    out = tmp_path / "verify.json"
+    result = hexapod("verify", "robot", "--json", str(out))
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "0 failed" in result.stdout
+    checks = json.loads(out.read_text())["components"]["robot"]["checks"]
+    names = " ".join(c["name"] for c in checks)
+    for topic in ("eq. (4)", "eq. (3)", "eq. (6)", "Table 2", "rnea", "power balance", "Lagrangian", "free fall",
+                  "standing", "slope", "oracle", "convergence"):
+        assert topic in names
+
+
+@pytest.mark.slow
+def test_bench_prints_and_writes_every_figure(tmp_path: Path, cpg_fmu_path, robot_fmu_path):
+    """The report's shape; figures that are timings are positive. Differences of timings may be at or below zero
+    on a busy machine: they carry their range and say when it includes zero (no test assumes an idle machine)."""
+    out = tmp_path / "bench.json"
+    result = hexapod("bench", "--quick", "--json", str(out), timeout=1200)
+    assert result.returncode == 0, result.stdout + result.stderr
+    report = json.loads(out.read_text())
+    names = " ".join(f["name"] for f in report["figures"])
+    for topic in ("real-time factor, no log", "default logging", "MCAP logging", "bare C++ ABA", "MuJoCo",
+                  "episode reset", "master + exchange overhead", "elliptic", "paper schedule", "learner becomes the "
+                  "bottleneck", "Ray backend: sweep", "Ray backend: training", "RFT sand at its default"):
+        assert topic in names or any(topic in f["baseline_name"] for f in report["figures"]), topic
+    differences = [f for f in report["figures"] if f["spread"] is not None]
+    assert {f["name"] for f in differences} == {"MCAP logging per logged point (50 Hz)",
+                                                "master + exchange overhead per 10 ms step"}
+    for figure in report["figures"]:
+        assert figure["baseline"] > 0, figure
+        if figure["spread"] is None:                     # a timing or a rate: positive however busy the machine
+            assert figure["ours"] > 0, figure
+    assert "hexapod bench" in result.stdout

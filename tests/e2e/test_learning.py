@@ -1,0 +1,153 @@
+"""Training, resume, evaluate and sweep as a user runs them: determinism, exact resume, two workers, the training
+log, `hexapod evaluate` / `analyze` / `sweep`, bad [learning] sections, Ctrl-C; our DDPG on Pendulum."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from cosim.scenario import REMOVE, load_scenario, scenario_variant
+from learning.checkpoint import Checkpoint
+from learning.train import train
+from tests.helpers import LEARN_FLAT, ROOT, hexapod, interruptible, short_learning
+
+
+def _weights(path: Path) -> dict[str, torch.Tensor]:
+    return Checkpoint.load(path).learner["actor"]
+
+
+def _curve(episodes: list[dict]) -> list[tuple]:
+    return [(e["episode"], e["worker"], e["return"], e["steps"], e["global_step"]) for e in episodes]
+
+
+@pytest.fixture(scope="module")
+def four_episodes(tmp_path_factory, cpg_fmu_path, robot_fmu_path):
+    out = tmp_path_factory.mktemp("train")
+    return train(short_learning(), episodes=4, workers=1, out_dir=out), out
+
+
+def test_a_seeded_training_is_reproducible(four_episodes, tmp_path):
+    first, _ = four_episodes
+    again = train(short_learning(), episodes=4, workers=1, out_dir=tmp_path)
+    assert _curve(again.episodes) == _curve(first.episodes) and first.updates == again.updates > 0
+    for name, value in _weights(first.final_checkpoint).items():
+        assert torch.equal(value, _weights(again.final_checkpoint)[name]), name
+
+
+def test_resume_continues_exactly_like_an_uninterrupted_run(four_episodes, tmp_path):
+    first, out = four_episodes
+    resumed = train(None, episodes=4, out_dir=tmp_path, resume=out / "checkpoint-2.pt")
+    assert _curve(resumed.episodes) == _curve(first.episodes)
+    for name, value in _weights(first.final_checkpoint).items():
+        assert torch.equal(value, _weights(resumed.final_checkpoint)[name]), name
+
+
+def test_two_workers_train_and_are_reproducible(tmp_path, cpg_fmu_path, robot_fmu_path):
+    scenario = short_learning({"learning.ddpg.updates_per_step": 10})   # 200 updates: logged ones (every 100th)
+    runs = [train(scenario, episodes=4, workers=2, out_dir=tmp_path / str(i)) for i in range(2)]
+    assert {e["worker"] for e in runs[0].episodes} == {0, 1}
+    assert _curve(runs[0].episodes) == _curve(runs[1].episodes)
+    from learning.training_log import read_training_log
+
+    _, _, updates = read_training_log(tmp_path / "0" / "training.mcap")
+    # a round makes updates_per_step (10) x workers (2) updates while the workers act on the weights before them
+    assert updates and {u["staleness_updates"] for u in updates} == {20}
+
+
+def test_the_training_log_holds_every_episode(four_episodes):
+    from learning.training_log import read_training_log
+
+    result, out = four_episodes
+    metadata, episodes, _ = read_training_log(out / "training.mcap")
+    assert [e["episode"] for e in episodes] == [1, 2, 3, 4] and metadata["workers"] == "1"
+    assert episodes[-1]["return"] == pytest.approx(result.episodes[-1]["return"])
+
+
+def test_evaluate_runs_a_checkpoint_and_writes_a_run_log(four_episodes, tmp_path):
+    _, out = four_episodes
+    summary = tmp_path / "evaluate.json"
+    result = hexapod("evaluate", str(out / "final.pt"), "--out", str(tmp_path / "eval.mcap"), "--json", str(summary))
+    assert result.returncode == 0, result.stderr
+    data = json.loads(summary.read_text())
+    assert data["simulated_s"] == pytest.approx(8.0) and set(data["mean_action"]) == {"cpg.mu", "cpg.phi_hk"}
+    assert data["metrics"]["duration_s"] == pytest.approx(8.0) and (tmp_path / "eval.mcap").stat().st_size > 10_000
+    analyzed = hexapod("analyze", str(tmp_path / "eval.mcap"), "--json", "--out", str(tmp_path / "plots"))
+    assert json.loads(analyzed.stdout)["logs"][0]["metrics"] == data["metrics"]
+
+
+def test_analyze_draws_the_learning_curve_of_a_training_log(four_episodes, tmp_path):
+    _, out = four_episodes
+    result = hexapod("analyze", str(out / "training.mcap"), "--out", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "learning_curve.png").stat().st_size > 10_000 and "episodes" in result.stdout
+
+
+def test_sweep_on_a_2_by_2_grid(tmp_path, cpg_fmu_path, robot_fmu_path):
+    report = tmp_path / "sweep.json"
+    result = hexapod("sweep", str(LEARN_FLAT), "--mu", "1:2:2", "--phase=-90:90:2", "--stop-time", "2",
+                     "--out", str(tmp_path), "--json", str(report))
+    assert result.returncode == 0, result.stderr
+    data = json.loads(report.read_text())
+    assert len(data["points"]) == 4 and (tmp_path / "sweep_velocity.png").exists()
+    velocity = {(p["action"]["cpg.mu"], round(np.degrees(p["action"]["cpg.phi_hk"]))): p["forward_velocity_cm_per_s"]
+                for p in data["points"]}
+    # the phase runs the stroke backwards at -90 deg: v(phi + 180) = -v(phi) (the gait is time-reversed)
+    assert velocity[(2.0, 90)] > 1.0 and velocity[(2.0, -90)] == pytest.approx(-velocity[(2.0, 90)], rel=0.05)
+    assert data["best"]["action"] == {"cpg.mu": 2.0, "cpg.phi_hk": pytest.approx(np.pi / 2)}
+
+
+def test_bad_learning_sections_are_named(tmp_path):
+    base = load_scenario(LEARN_FLAT)
+    actions = [dict(base.learning["actions"][0], input="cpx.mu"), base.learning["actions"][1]]
+    for changes, message in (({"learning.episode_steps": 0}, "learning.episode_steps: must be at least 1"),
+                             ({"learning.actions": actions}, "learning.actions[0].input: must be"),
+                             ({"learning.ddpg.actor_lr": -1.0}, "learning.ddpg.actor_lr: must be a positive"),
+                             ({"learning.reward.kv_per_m": REMOVE, "learning.reward.kv_per_n": 10.0},
+                              "learning.reward.kv_per_n: unknown key")):
+        path = tmp_path / "bad.toml"
+        path.write_text(scenario_variant(base, changes).text)
+        result = hexapod("train", str(path), "--episodes", "1", "--out", str(tmp_path / "out"))
+        assert result.returncode == 1 and message in result.stderr and "Traceback" not in result.stderr, result.stderr
+
+
+@pytest.mark.slow
+def test_our_ddpg_solves_pendulum():
+    """Mean return over 10 greedy episodes >= -250 within 20,000 steps (stable-baselines3's tuned DDPG: ~ -150)."""
+    from learning.check import PENDULUM_TARGET_RETURN, check_pendulum
+
+    result = check_pendulum(steps=20_000, seed=0)
+    assert result["mean_return"] >= PENDULUM_TARGET_RETURN, result["returns"]
+
+
+def test_ctrl_c_during_training_saves_a_checkpoint_that_resumes(tmp_path, cpg_fmu_path, robot_fmu_path):
+    """`hexapod train` as a user stops it: Ctrl-C finishes the round, writes interrupted.pt and exits 130; the
+    checkpoint resumes and finishes."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    scenario = tmp_path / "short.toml"
+    scenario.write_text(short_learning().text)
+    out = tmp_path / "run"
+
+    process = subprocess.Popen([sys.executable, "-m", "hexapod_cli", "train", str(scenario), "--episodes", "100000",
+                                "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, preexec_fn=interruptible)
+    deadline = time.time() + 120
+    while not list(out.glob("checkpoint-*.pt")) and time.time() < deadline and process.poll() is None:
+        time.sleep(0.1)
+    assert process.poll() is None, process.communicate()
+    os.kill(process.pid, signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stdout + stderr
+    assert (out / "interrupted.pt").exists() and "Traceback" not in stderr
+    done = Checkpoint.load(out / "interrupted.pt").episodes
+    result = hexapod("train", str(scenario), "--resume", str(out / "interrupted.pt"), "--episodes", str(len(done) + 1),
+                     "--out", str(tmp_path / "resumed"))
+    assert result.returncode == 0, result.stdout + result.stderr

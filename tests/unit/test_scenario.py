@@ -1,0 +1,62 @@
+"""Scenario files: the shipped ones resolve; every typical mistake gets a clear message with its key path."""
+
+from __future__ import annotations
+
+import pytest
+
+from components.errors import ScenarioError
+from cosim.scenario import load_scenario, parse_scenario
+from tests.helpers import MINIMAL_SCENARIO
+
+VALID = 'name = "t"\n' + MINIMAL_SCENARIO.replace("stop = 1.0\n", "stop = 1.0\nstep = 0.01\n").replace(
+    'fmu = "cpg"\n', 'fmu = "cpg"\ninputs = { gait = 0, mu = 2.0 }\n')
+
+
+def _edit(old: str, new: str) -> str:
+    assert old in VALID
+    return VALID.replace(old, new, 1)
+
+
+CONNECTION = 'from = "cpg.q_ref"\nto = "robot.q_ref"'
+
+
+#: (case, scenario text, what the message must say, and its key path)
+MISTAKES = [
+    ("not TOML", "name = ", "not valid TOML", ""),
+    ("no experiment", _edit("[experiment]\nstop = 1.0\nstep = 0.01", ""), "is missing (expected a table)",
+     "experiment"),
+    ("no stop", _edit("stop = 1.0\n", ""), "is missing (expected a number)", "experiment.stop"),
+    ("stop before start", _edit("stop = 1.0", "start = 2.0\nstop = 1.0"), "must be after start", "experiment.stop"),
+    ("negative step", _edit("step = 0.01", "step = -0.01"), "must be a positive number", "experiment.step"),
+    ("fractional steps", _edit("step = 0.01", "step = 0.3"), "whole number of steps", "experiment.step"),
+    ("unknown algorithm", _edit("step = 0.01", 'step = 0.01\nalgorithm = "euler"'),
+     "must be one of jacobi, gauss-seidel", "experiment.algorithm"),
+    ("misspelt section", VALID + "\n[experimnt]\nstop = 1\n", "unknown key 'experimnt' (did you mean 'experiment'?)",
+     "experimnt"),
+    ("string for a number", _edit("stop = 1.0", 'stop = "1.0"'), "expected a number, got str", "experiment.stop"),
+    ("negative seed", "seed = -1\n" + VALID, "must be an integer from 0 to 2^63 - 1", "seed"),
+    ("no components", _edit('[components.cpg]\nfmu = "cpg"\ninputs = { gait = 0, mu = 2.0 }\n[components.robot]\n'
+                            'fmu = "robot"\nterrain = "flat"\n[[connections]]\n' + CONNECTION, ""),
+     "is missing (expected a table)", "components"),
+    ("component without fmu", _edit('fmu = "cpg"\n', ""), "is missing (expected a string)", "components.cpg.fmu"),
+    ("unknown connection component", _edit('from = "cpg.q_ref"', 'from = "cpgg.q_ref"'),
+     "unknown component 'cpgg' (did you mean 'cpg'?)", "connections[0].from"),
+    ("malformed endpoint", _edit('from = "cpg.q_ref"', 'from = "cpg_q_ref"'), "is not of the form",
+     "connections[0].from"),
+    ("bad index", _edit('from = "cpg.q_ref"', 'from = "cpg.q_ref[x]"'), "the index must be a non-negative integer",
+     "connections[0].from"),
+    ("zero decimation", VALID + "\n[logging]\ndecimation = 0\n", "must be from 1 to 1e+08", "logging.decimation"),
+]
+
+
+@pytest.mark.parametrize("case, text, message, key", MISTAKES, ids=[m[0] for m in MISTAKES])
+def test_parse_mistakes_are_named(case, text, message, key):
+    with pytest.raises(ScenarioError) as error:
+        parse_scenario(text, "bad.toml")
+    assert message in str(error.value)
+    assert error.value.key_path == key and str(error.value).startswith("bad.toml")
+
+
+def test_missing_file_is_named(tmp_path):
+    with pytest.raises(ScenarioError, match="no such file"):
+        load_scenario(tmp_path / "nowhere.toml")
