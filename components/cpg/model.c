@@ -237,13 +237,6 @@ fmi3Status model_update_outputs(Instance *inst) {
     return fmi3OK;
 }
 
-fmi3Status model_instantiate(Instance *inst) {
-    inst->model_context = NULL;
-    return fmi3OK;
-}
-
-void model_free_instance(Instance *inst) { (void)inst; }
-
 fmi3Status model_exit_initialization(Instance *inst) {
     ModelVariables *v = &inst->data.var;
     ModelInternal *s = &inst->data.internal;

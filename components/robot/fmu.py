@@ -300,6 +300,10 @@ def cmeel_prefix() -> Path:
                                             "(pip install pin cmeel-eigen)")
 
 
+#: The parts of model.cpp's translation unit, in the order it includes them (each named after its Python twin).
+MODEL_PARTS = ("robot_common", "servo", "terrain", "contact", "rft", "clearance", "contact_points", "dynamics")
+
+
 def spec() -> ModelSpec:
     prefix = cmeel_prefix()
     include = prefix / "include"
@@ -308,7 +312,8 @@ def spec() -> ModelSpec:
         description="Hexapod (Ouyang et al. 2021, Tables 1-3): floating-base Pinocchio dynamics, "
                     "AX-12A servos, stick-slip penalty contact with plastic sinkage",
         variables=variables(),
-        sources=(HERE / "model.cpp", HERE / "model_internal.h", HERE / "urdf_model.hpp"),
+        sources=(HERE / "model.cpp", *(HERE / f"{part}.hpp" for part in MODEL_PARTS), HERE / "model_internal.h",
+                 HERE / "urdf_model.hpp"),
         generate=lambda: {"robot_layout.h": layout_header()},
         resources={"hexapod.urdf": URDF_PATH},
         experiment=DefaultExperiment(0.0, 10.0, 0.01),

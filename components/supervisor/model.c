@@ -54,13 +54,6 @@ fmi3Status model_update_outputs(Instance *inst) {
     return fmi3OK;
 }
 
-fmi3Status model_instantiate(Instance *inst) {
-    inst->model_context = NULL;
-    return fmi3OK;
-}
-
-void model_free_instance(Instance *inst) { (void)inst; }
-
 fmi3Status model_exit_initialization(Instance *inst) {
     ModelInternal *s = &inst->data.internal;
     if (check_parameters(inst, "fmi3ExitInitializationMode") != fmi3OK) return fmi3Error;

@@ -116,6 +116,15 @@ static void set_defaults(Instance *inst) {
     inst->mode = MODE_INSTANTIATED;
 }
 
+/* Default hooks for a model whose state is all in ModelInternal: weak definitions, so a model that defines its
+ * own (the robot's Pinocchio context) replaces them when the library is linked (GCC and Clang, ELF). */
+__attribute__((weak)) fmi3Status model_instantiate(Instance *inst) {
+    inst->model_context = NULL;
+    return fmi3OK;
+}
+
+__attribute__((weak)) void model_free_instance(Instance *inst) { (void)inst; }
+
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
                                          fmi3String resourcePath, fmi3Boolean visible,
                                          fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,

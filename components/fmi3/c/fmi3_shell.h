@@ -79,9 +79,10 @@ void shell_log(const Instance *inst, fmi3Status status, const char *category, co
 
 /* Implemented by the component. */
 /* Set up inst->model_context (may load resources from inst->resource_path); fmi3Error fails
- * the instantiation. Called once, after the start values are set. */
+ * the instantiation. Called once, after the start values are set. Optional: the shell's default
+ * (a weak definition) sets no context, for a model whose state is all in ModelInternal. */
 fmi3Status model_instantiate(Instance *inst);
-/* Release inst->model_context. */
+/* Release inst->model_context. Optional: the default does nothing. */
 void model_free_instance(Instance *inst);
 /* Validate parameters, compute the initial internal state and the outputs at data.time. */
 fmi3Status model_exit_initialization(Instance *inst);

@@ -2,10 +2,6 @@
  * (as a variable-step FMU would refuse a step it cannot take accurately). */
 #include "fmi3_shell.h"
 
-fmi3Status model_instantiate(Instance *inst) { inst->model_context = NULL; return fmi3OK; }
-
-void model_free_instance(Instance *inst) { (void)inst; }
-
 fmi3Status model_update_outputs(Instance *inst) { (void)inst; return fmi3OK; }
 
 fmi3Status model_exit_initialization(Instance *inst) {

@@ -1,0 +1,210 @@
+"""Reference results, as the FMI Reference FMUs commit theirs: every shipped scenario's `hexapod run --json`
+summary (timings left out) and the robot README's gait-by-terrain speeds, committed under scenarios/reference/,
+checked by the tests, and the tables of README.md and components/robot/README.md written from them.
+
+    python -m bench.reference_results            # rerun everything, rewrite the files and the tables
+    python -m bench.reference_results --tables   # rewrite the tables from the committed files only
+
+A reference records the toolchain it was made with (the FMUs' instantiation tokens, which hash their sources
+and the compiler's version, and the numerical packages). The same toolchain reproduces a run bit for bit, so
+the test then holds every number to round-off (`SAME_BUILD_RTOL`); another one (a new compiler, another
+Pinocchio) changes the last digits of a contact-rich walk, which grow over 20 s, so the test then holds the
+headline figures to `OTHER_BUILD_RTOL`. Regenerate after a change that is meant to change results, and say
+in the commit what moved and why.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import re
+from collections.abc import Callable
+from pathlib import Path
+
+from components.cpg.gaits import GAITS
+from components.robot.terrain import PRESETS
+from cosim.run import RunResult, run_scenario
+from cosim.scenario import Scenario, load_scenario, scenario_variant
+from cosim.system import System, resolve
+from cosim.versions import package_version
+
+ROOT = Path(__file__).resolve().parents[1]
+REFERENCE_DIR = ROOT / "scenarios" / "reference"
+GAIT_TERRAIN = REFERENCE_DIR / "gait_terrain.json"
+#: Relative tolerance when the run's toolchain is the reference's: round-off of the JSON numbers only.
+SAME_BUILD_RTOL = 1e-12
+#: Relative tolerance of the headline figures (forward velocity, per region) on another toolchain.
+OTHER_BUILD_RTOL = 0.03
+#: Summary keys that are timings or paths of one run, not results.
+UNSTABLE_KEYS = ("wall_s", "setup_s", "real_time_factor", "log", "scenario_path")
+PACKAGES = ("pin", "numpy", "casadi", "fmpy")
+#: The gait-by-terrain runs: the CPG's defaults, each terrain preset at its own default sub-step.
+GAIT_TERRAIN_BASE = ROOT / "scenarios" / "tripod_flat.toml"
+SETTLE_S = 5.0
+#: Table 8 of the paper (simulated maximum velocities after DDPG), beside the gait-terrain table.
+TABLE_8 = {"flat": "22.27 cm/s (tripod)", "sand_paper": "19.87 (tripod)", "soft_sand": "15.40 (tripod)",
+           "soft_sand_bekker": "(the same sand)", "up_slope_10deg": "13.05 (quadruped)"}
+TERRAIN_LABELS = {"soft_sand": "soft_sand (RFT)"}
+
+
+def shipped_run_scenarios() -> list[Path]:
+    """Every scenario file that `hexapod run` runs as it is (the learn_* ones are for training)."""
+    return [path for path in sorted((ROOT / "scenarios").glob("*.toml")) if not load_scenario(path).learning]
+
+
+def reference_path(scenario: Path) -> Path:
+    return REFERENCE_DIR / f"{scenario.stem}.json"
+
+
+def toolchain(system: System) -> dict[str, object]:
+    """What decides a run's last digits: each FMU's instantiation token (its sources and compiler) and the
+    numerical packages' versions."""
+    from components.fmi3.importer import read_description
+
+    return {"fmus": {c.name: read_description(c.fmu_path).instantiationToken for c in system.components},
+            "packages": {name: package_version(name) for name in PACKAGES}}
+
+
+def summary(system: System, result: RunResult) -> dict[str, object]:
+    """`hexapod run --json`'s summary without its timings and paths."""
+    metrics = result.main_metrics
+    return {"scenario": system.scenario.name, "simulated_s": result.simulated_s,
+            "metrics": metrics.as_dict() if metrics else None,
+            "components": {name: m.as_dict() for name, m in result.metrics.items()},
+            "events": [{"time_s": e.time_s, "kind": e.kind, "component": e.component, "detail": e.detail}
+                       for e in result.events]}
+
+
+def run_reference(path: Path) -> dict[str, object]:
+    """Run a shipped scenario as `hexapod run` does (its whole length; the log changes no result) and describe it."""
+    system = resolve(load_scenario(path))
+    result = run_scenario(system, log=False)
+    return {"source": f"python -m bench.reference_results (hexapod run {path.relative_to(ROOT)} --json, timings "
+                      "left out)",
+            "scenario_file": str(path.relative_to(ROOT)),
+            "scenario_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+            "toolchain": toolchain(system), **summary(system, result)}
+
+
+def gait_terrain_scenario(gait_index: int, terrain: str, stop_s: float) -> Scenario:
+    """The tripod_flat scenario with another gait (set before initialization: it starts on its pattern) and
+    terrain preset."""
+    gait = GAITS[gait_index]
+    return scenario_variant(load_scenario(GAIT_TERRAIN_BASE),
+                            {"components.cpg.inputs.gait": gait_index, "components.robot.terrain": terrain,
+                             "experiment.stop": stop_s, "logging.enabled": False},
+                            name=f"{gait.name}_{terrain}")
+
+
+def gait_terrain(stop_s: float = 20.0) -> dict[str, object]:
+    """Terrain -> gait -> the whole run's mean forward velocity (as `hexapod run` prints it), the mean over
+    SETTLE_S to the end, falls and drift; with the toolchain."""
+    table: dict[str, dict[str, dict[str, float]]] = {}
+    chain: dict[str, object] = {}
+    for terrain in PRESETS:
+        for gait in GAITS:
+            system = resolve(gait_terrain_scenario(gait.index, terrain, stop_s))
+            chain = chain or toolchain(system)
+            settle = run_scenario(system, SETTLE_S, log=False).main_metrics
+            whole = run_scenario(system, stop_s, log=False).main_metrics
+            table.setdefault(terrain, {})[gait.name] = {
+                "whole_cm_per_s": whole.forward_velocity_cm_per_s,
+                "settled_cm_per_s": (whole.distance_m - settle.distance_m) / (stop_s - SETTLE_S) * 100,
+                "fell": whole.fell, "lateral_drift_cm": whole.lateral_drift_m * 100}
+    return {"source": "python -m bench.reference_results (tripod_flat.toml with each gait and terrain preset)",
+            "stop_s": stop_s, "settle_s": SETTLE_S, "toolchain": chain, "speeds": table}
+
+
+# ---------------------------------------------------------------------------- tables
+
+
+def _velocity(reference: dict) -> str:
+    """The README's velocity cell: the whole run's mean; per region for a course."""
+    metrics = reference["metrics"]
+    regions = [r for r in metrics.get("regions") or [] if r["time_s"] > 0]
+    if len(regions) <= 1:
+        return f"{metrics['forward_velocity_cm_per_s']:.2f} cm/s"
+    per_region = ", ".join(f"{r['forward_velocity_cm_per_s']:.2f} from x = {r['start_x_m']:g} m" for r in regions)
+    return f"{metrics['forward_velocity_cm_per_s']:.2f} cm/s ({per_region})"
+
+
+def scenario_table(references: dict[str, dict]) -> str:
+    """README.md's table of the shipped scenarios, from their reference files."""
+    lines = ["| scenario | simulated | forward velocity | falls | drift |", "|---|---|---|---|---|"]
+    for name, reference in references.items():
+        metrics = reference["metrics"]
+        fell = f"at {metrics['first_fall_s']:.2f} s" if metrics["fell"] else "none"
+        lines.append(f"| `{name}` | {reference['simulated_s']:g} s | {_velocity(reference)} | {fell} | "
+                     f"{metrics['lateral_drift_m'] * 100:.1f} cm |")
+    return "\n".join(lines)
+
+
+def gait_terrain_table(reference: dict) -> str:
+    """components/robot/README.md's table: every gait on every terrain, whole run (and from SETTLE_S)."""
+    gaits = [g.name for g in GAITS]
+    lines = ["| terrain | " + " | ".join(gaits) + " | Table 8 (simulated max, after DDPG) |",
+             "|---|" + "---|" * (len(gaits) + 1)]
+    for terrain, row in reference["speeds"].items():
+        cells = [f"{row[g]['whole_cm_per_s']:.2f} ({row[g]['settled_cm_per_s']:.2f})" + (" fell" if row[g]["fell"]
+                                                                                         else "") for g in gaits]
+        lines.append(f"| {TERRAIN_LABELS.get(terrain, terrain)} | " + " | ".join(cells)
+                     + f" | {TABLE_8.get(terrain, '-')} |")
+    return "\n".join(lines)
+
+
+def committed_references() -> dict[str, dict]:
+    """Scenario name -> its committed reference, in file order."""
+    return {path.stem: json.loads(reference_path(path).read_text()) for path in shipped_run_scenarios()}
+
+
+#: Document -> marker -> the table written between `<!-- reference:MARKER -->` and `<!-- /reference:MARKER -->`.
+DOCUMENTS: dict[Path, dict[str, Callable[[], str]]] = {
+    ROOT / "README.md": {"scenarios": lambda: scenario_table(committed_references())},
+    ROOT / "components" / "robot" / "README.md": {
+        "gait-terrain": lambda: gait_terrain_table(json.loads(GAIT_TERRAIN.read_text()))},
+}
+
+
+def _block(marker: str) -> re.Pattern[str]:
+    return re.compile(rf"(<!-- reference:{marker} -->\n)(.*?)(\n?<!-- /reference:{marker} -->)", re.S)
+
+
+def documented_table(document: Path, marker: str) -> str | None:
+    """The table a document holds between the markers, or None if it has none."""
+    found = _block(marker).search(document.read_text())
+    return found.group(2) if found else None
+
+
+def write_tables() -> list[Path]:
+    written = []
+    for document, tables in DOCUMENTS.items():
+        text = document.read_text()
+        for marker, render in tables.items():
+            if not _block(marker).search(text):
+                raise SystemExit(f"{document}: no <!-- reference:{marker} --> block")
+            table = render()
+            text = _block(marker).sub(lambda m, table=table: m.group(1) + table + "\n" + m.group(3).lstrip("\n"), text)
+        document.write_text(text)
+        written.append(document)
+    return written
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.reference_results", description=__doc__.splitlines()[0])
+    parser.add_argument("--tables", action="store_true", help="only rewrite the tables from the committed files")
+    args = parser.parse_args(argv)
+    if not args.tables:
+        REFERENCE_DIR.mkdir(parents=True, exist_ok=True)
+        for path in shipped_run_scenarios():
+            print(f"... {path.name}", flush=True)
+            reference_path(path).write_text(json.dumps(run_reference(path), indent=1) + "\n")
+        print("... gait-terrain table", flush=True)
+        GAIT_TERRAIN.write_text(json.dumps(gait_terrain(), indent=1) + "\n")
+    for document in write_tables():
+        print(f"tables written: {document.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
