@@ -18,13 +18,14 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import platform
 import re
 from collections.abc import Callable
 from pathlib import Path
 
 from components.cpg.gaits import GAITS
 from components.robot.terrain import PRESETS
-from cosim.run import RunResult, run_scenario
+from cosim.run import RunResult, run_scenario, run_summary
 from cosim.scenario import Scenario, load_scenario, scenario_variant
 from cosim.system import System, resolve
 from cosim.versions import package_version
@@ -36,9 +37,10 @@ GAIT_TERRAIN = REFERENCE_DIR / "gait_terrain.json"
 SAME_BUILD_RTOL = 1e-12
 #: Relative tolerance of the headline figures (forward velocity, per region) on another toolchain.
 OTHER_BUILD_RTOL = 0.03
-#: Summary keys that are timings or paths of one run, not results.
+#: Summary keys that are timings or paths of one run, not results: left out of a reference.
 UNSTABLE_KEYS = ("wall_s", "setup_s", "real_time_factor", "log", "scenario_path")
-PACKAGES = ("pin", "numpy", "casadi", "fmpy")
+#: Packages whose version is part of a reference's toolchain (with the FMUs' tokens, Python and the C library).
+PACKAGES = ("pin", "cmeel-eigen", "numpy", "casadi", "fmpy")
 #: The gait-by-terrain runs: the CPG's defaults, each terrain preset at its own default sub-step.
 GAIT_TERRAIN_BASE = ROOT / "scenarios" / "tripod_flat.toml"
 SETTLE_S = 5.0
@@ -63,17 +65,13 @@ def toolchain(system: System) -> dict[str, object]:
     from components.fmi3.importer import read_description
 
     return {"fmus": {c.name: read_description(c.fmu_path).instantiationToken for c in system.components},
-            "packages": {name: package_version(name) for name in PACKAGES}}
+            "packages": {name: package_version(name) for name in PACKAGES},
+            "python": platform.python_version(), "libc": " ".join(platform.libc_ver())}
 
 
 def summary(system: System, result: RunResult) -> dict[str, object]:
-    """`hexapod run --json`'s summary without its timings and paths."""
-    metrics = result.main_metrics
-    return {"scenario": system.scenario.name, "simulated_s": result.simulated_s,
-            "metrics": metrics.as_dict() if metrics else None,
-            "components": {name: m.as_dict() for name, m in result.metrics.items()},
-            "events": [{"time_s": e.time_s, "kind": e.kind, "component": e.component, "detail": e.detail}
-                       for e in result.events]}
+    """`hexapod run --json`'s summary (cosim.run.run_summary) without its timings and paths."""
+    return {k: v for k, v in run_summary(system, result).items() if k not in UNSTABLE_KEYS}
 
 
 def run_reference(path: Path) -> dict[str, object]:

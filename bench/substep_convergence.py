@@ -15,7 +15,6 @@ around the origin) are compared with a floor, VELOCITY_FLOOR_CM_PER_S.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 from collections.abc import Callable, Iterable
@@ -24,7 +23,7 @@ from pathlib import Path
 
 from components.robot.reference import RobotConfig
 from cosim.run import run_scenario
-from cosim.scenario import Scenario, load_scenario
+from cosim.scenario import Scenario, load_scenario, scenario_variant
 from cosim.system import System, resolve
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
@@ -48,9 +47,8 @@ class Measurement:
 
 def with_robot_parameters(scenario: Scenario, **values: object) -> Scenario:
     """The scenario with parameters set on every robot instance."""
-    components = tuple(dataclasses.replace(c, parameters={**c.parameters, **values}) if c.fmu == "robot" else c
-                       for c in scenario.components)
-    return dataclasses.replace(scenario, components=components)
+    return scenario_variant(scenario, {f"components.{c.name}.parameters.{name}": value for c in scenario.components
+                                       if c.fmu == "robot" for name, value in values.items()})
 
 
 def run_values(scenario: Scenario, sub_step_s: float, stop_s: float, shift_m: float = 0.0) -> dict[str, float]:

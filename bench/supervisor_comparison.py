@@ -17,7 +17,7 @@ from pathlib import Path
 from components.cpg.gaits import GAITS
 from components.robot.terrain import PRESETS
 from cosim.run import run_scenario
-from cosim.scenario import Scenario, load_scenario, parse_scenario, scenario_variant
+from cosim.scenario import Scenario, load_scenario, scenario_variant
 from cosim.system import resolve
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -74,35 +74,24 @@ def walk(scenario: Scenario, label: str) -> dict:
             "regions": m.regions}
 
 
-STRAIGHT = """[experiment]
-stop = 20.0
-[components.cpg]
-fmu = "cpg"
-inputs = {{ gait = {gait} }}
-[components.robot]
-fmu = "robot"
-terrain = "{terrain}"
-{supervisor}
-[[connections]]
-from = "cpg.q_ref"
-to = "robot.q_ref"
-{links}
-"""
-HOLD = ('[components.supervisor]\nfmu = "supervisor"\n'
-        'parameters = {{ easy_gait = {gait}, climb_gait = {gait}, slow_gait = {gait} }}')
-LINKS = """[[connections]]
-from = "robot.base_linear_velocity[0]"
-to = "supervisor.velocity"
-[[connections]]
-from = "robot.base_rpy"
-to = "supervisor.rpy"
-[[connections]]
-from = "supervisor.gait"
-to = "cpg.gait"
-[[connections]]
-from = "supervisor.steer"
-to = "cpg.steer"
-"""
+#: Heading hold on a straight line: the supervisor's links, as in hill_course_supervised.toml.
+HOLD_LINKS = [{"from": "robot.base_linear_velocity[0]", "to": "supervisor.velocity"},
+              {"from": "robot.base_rpy", "to": "supervisor.rpy"},
+              {"from": "supervisor.gait", "to": "cpg.gait"},
+              {"from": "supervisor.steer", "to": "cpg.steer"}]
+
+
+def straight(gait: int, terrain: str, held: bool) -> Scenario:
+    """20 s of one gait on one terrain preset (tripod_flat.toml's CPG otherwise), heading held or open loop."""
+    base = load_scenario(ROOT / "scenarios" / "tripod_flat.toml")
+    changes: dict[str, object] = {"components.cpg.inputs.gait": gait, "components.robot.terrain": terrain,
+                                  "experiment.stop": 20.0, "logging.enabled": False}
+    if held:
+        fixed = {"easy_gait": gait, "climb_gait": gait, "slow_gait": gait}
+        changes |= {"components.supervisor": {"fmu": "supervisor", "parameters": fixed},
+                    "connections": [{"from": str(c.source), "to": str(c.target)} for c in base.connections]
+                    + HOLD_LINKS}
+    return scenario_variant(base, changes, name=f"{GAITS[gait].name}_{terrain}_{'held' if held else 'open'}")
 
 
 def straight_line() -> dict[str, dict[str, dict[str, float]]]:
@@ -111,9 +100,8 @@ def straight_line() -> dict[str, dict[str, dict[str, float]]]:
     for terrain in PRESETS:
         for gait in GAITS:
             row = {}
-            for mode, supervisor, links in (("open", "", ""), ("held", HOLD.format(gait=gait.index), LINKS)):
-                text = STRAIGHT.format(gait=gait.index, terrain=terrain, supervisor=supervisor, links=links)
-                m = run_scenario(resolve(parse_scenario(text, "straight.toml")), 20.0, log=False).main_metrics
+            for mode in ("open", "held"):
+                m = run_scenario(resolve(straight(gait.index, terrain, mode == "held")), 20.0, log=False).main_metrics
                 row[mode] = {"v": m.forward_velocity_cm_per_s, "drift": m.lateral_drift_m * 100, "fell": m.fell}
             table.setdefault(terrain, {})[gait.name] = row
     return table

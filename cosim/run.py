@@ -175,6 +175,19 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
                      started - setup_started, tuple(events))
 
 
+def run_summary(system: System, result: RunResult) -> dict:
+    """The JSON summary of a run (`hexapod run --json`): `metrics` of the first instance that has them, every
+    instance's under `components`, the master's events, and the run's timings and log."""
+    main = result.main_metrics
+    return {"scenario": system.scenario.name, "scenario_path": str(system.scenario.path),
+            "log": str(result.log_path) if result.log_path else None, "simulated_s": result.simulated_s,
+            "wall_s": result.wall_s, "setup_s": result.setup_s, "real_time_factor": result.real_time_factor,
+            "metrics": main.as_dict() if main else None,
+            "components": {name: m.as_dict() for name, m in result.metrics.items()},
+            "events": [{"time_s": e.time_s, "kind": e.kind, "component": e.component, "detail": e.detail}
+                       for e in result.events]}
+
+
 def _controller_takes(controller: Callable[[Master], bool] | None, master: Master, error: MasterError) -> bool:
     """Whether the controller ends the run on this failed step itself (its optional `step_failed(master, error)`
     returns True: a learner's episode ends there), instead of the run failing."""

@@ -8,6 +8,7 @@ from collections.abc import Callable
 
 from bench import suite
 from components.errors import HexapodError
+from hexapod_cli.output import writable
 
 
 def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[argparse.Namespace], int]]:
@@ -23,4 +24,6 @@ def command_bench(args: argparse.Namespace) -> int:
     if importlib.util.find_spec("mujoco") is None:
         raise HexapodError("hexapod bench needs the bench extra (MuJoCo, the same-robot baseline): "
                            "pip install -e \".[bench]\"")
+    if args.json:
+        writable(args.json, "the benchmark report")        # before minutes of benchmarks, not after them
     return suite.run(args.quick, tuple(args.only), args.json)

@@ -12,8 +12,8 @@ from pathlib import Path
 
 from rich.table import Table
 
-from components.errors import HexapodError
-from hexapod_cli.output import check_learning_section, console, metrics_table, run_summary, writable, write_json
+from components.errors import HexapodError, ScenarioError
+from hexapod_cli.output import check_learning_section, console, error_console, metrics_table, writable, write_json
 
 
 def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[argparse.Namespace], int]]:
@@ -82,12 +82,13 @@ def command_train(args: argparse.Namespace) -> int:
             system = load_system(args.scenario)
             check_learning_section(system)
         if not system.scenario.learning:
-            raise HexapodError(f"{system.scenario.path}: learning: train needs a [learning] section (the actions, "
-                               "the episode length, ...): see docs/scenarios.md, \"Learning\", and "
-                               "scenarios/learn_*.toml")
+            raise ScenarioError(str(system.scenario.path), "learning", "train needs a [learning] section (the "
+                                "actions, the episode length, ...): see docs/scenarios.md, \"Learning\", and "
+                                "scenarios/learn_*.toml")
         scenario, name = system.scenario, system.scenario.name
     else:
-        scenario, name = None, args.resume.parent.name     # the checkpoint's own scenario
+        scenario, name = None, args.resume.parent.name     # the checkpoint's own scenario and workers
+        _note_resume(args)
     out = args.out or Path("runs") / name
     columns = (TextColumn("[bold]episodes"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[last]}"),
                TimeRemainingColumn())
@@ -112,7 +113,22 @@ def command_train(args: argparse.Namespace) -> int:
     return 130 if result.interrupted else 0
 
 
+def _note_resume(args: argparse.Namespace) -> None:
+    """Resuming continues the checkpoint's own training: say so when the command line names something else."""
+    from learning.checkpoint import Checkpoint
+
+    checkpoint = Checkpoint.load(args.resume)
+    trained = Path(checkpoint.meta["scenario_path"])
+    if args.scenario.resolve() != trained.resolve():
+        error_console.print(f"[yellow]note:[/] resuming {args.resume}: its own scenario ({trained}, stored in the "
+                            f"checkpoint) is trained on, not {args.scenario}")
+    if args.workers is not None and args.workers != checkpoint.workers:
+        error_console.print(f"[yellow]note:[/] resuming {args.resume}: its {checkpoint.workers} worker(s) go on "
+                            f"(--workers {args.workers} applies to a new training)")
+
+
 def command_evaluate(args: argparse.Namespace) -> int:
+    from cosim.run import run_summary
     from learning.evaluate import evaluate_checkpoint
 
     if args.json:

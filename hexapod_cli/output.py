@@ -57,19 +57,6 @@ def metrics_table(title: str, result: RunResult) -> Table:
     return table
 
 
-def run_summary(system: System, result: RunResult) -> dict:
-    """The JSON summary of a run (`hexapod run --json`): `metrics` of the first instance that has them,
-    and every instance's under `components`."""
-    main = result.main_metrics
-    return {"scenario": system.scenario.name, "scenario_path": str(system.scenario.path),
-            "log": str(result.log_path) if result.log_path else None, "simulated_s": result.simulated_s,
-            "wall_s": result.wall_s, "setup_s": result.setup_s, "real_time_factor": result.real_time_factor,
-            "metrics": main.as_dict() if main else None,
-            "components": {name: m.as_dict() for name, m in result.metrics.items()},
-            "events": [{"time_s": e.time_s, "kind": e.kind, "component": e.component, "detail": e.detail}
-                       for e in result.events]}
-
-
 def check_learning_section(system: System) -> None:
     """A scenario's [learning] table is checked whatever the command (a typo there is a mistake too)."""
     if system.scenario.learning:

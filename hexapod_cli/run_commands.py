@@ -16,7 +16,6 @@ from hexapod_cli.output import (
     console,
     error_console,
     metrics_table,
-    run_summary,
     writable,
     write_json,
 )
@@ -49,7 +48,7 @@ def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[arg
 def command_run(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from cosim.run import Interrupted, run_scenario, stop_on_grid
+    from cosim.run import Interrupted, run_scenario, run_summary, stop_on_grid
     from cosim.system import load_system
 
     if args.json:

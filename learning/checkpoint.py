@@ -27,6 +27,8 @@ if TYPE_CHECKING:
 CHECKPOINT_VERSION = 1
 #: The keys of the saved payload (a dict, so the file reads without this module's classes).
 PAYLOAD_KEYS = ("version", "learner", "global_step", "episodes", "obs", "returns", "env_states", "meta", "wall_s")
+#: The keys of its `meta` (training_meta).
+META_KEYS = ("scenario_path", "scenario_text", "seed", "workers", "learning")
 
 
 @dataclass
@@ -65,6 +67,10 @@ class Checkpoint:
         if not isinstance(payload, dict) or payload.get("version") != CHECKPOINT_VERSION:
             raise CheckpointError(str(path), f"not a hexapod training checkpoint (version {CHECKPOINT_VERSION})")
         missing = [key for key in PAYLOAD_KEYS if key not in payload]
+        if not missing and isinstance(payload["meta"], dict):
+            missing = [f"meta.{key}" for key in META_KEYS if not isinstance(payload["meta"].get(key), str)]
+        elif not missing:
+            missing = ["meta"]
         if missing:
             raise CheckpointError(str(path), f"a checkpoint without {', '.join(missing)}")
         return cls(**{key: payload[key] for key in PAYLOAD_KEYS[1:]})

@@ -25,7 +25,7 @@ import numpy as np
 
 from components.cpg.equations import CpgParameters, numeric_pattern
 from components.cpg.gaits import GAITS
-from components.errors import HexapodError
+from components.errors import ScenarioError
 from cosim.master import Master, SystemState
 from cosim.system import System, load_system
 from learning.config import LearningConfig, parse_learning
@@ -118,11 +118,11 @@ class HexapodEnv(gymnasium.Env):
             resolved = self.system.component(spec.component)
             ref = resolved.variables.get(spec.variable)
             if ref is None or ref.causality != "input" or ref.type != "Float64":
-                raise HexapodError(f"{self.system.scenario.path}: learning.actions[{i}]: {spec.input} is not a "
-                                   "Float64 input")
+                raise ScenarioError(str(self.system.scenario.path), f"learning.actions[{i}]",
+                                    f"{spec.input} is not a Float64 input")
             if (ref.min is not None and spec.low < ref.min) or (ref.max is not None and spec.high > ref.max):
-                raise HexapodError(f"{self.system.scenario.path}: learning.actions[{i}]: [{spec.low}, {spec.high}] "
-                                   f"leaves {spec.input}'s range [{ref.min}, {ref.max}]")
+                raise ScenarioError(str(self.system.scenario.path), f"learning.actions[{i}]",
+                                    f"[{spec.low}, {spec.high}] leaves {spec.input}'s range [{ref.min}, {ref.max}]")
 
     # ------------------------------------------------------------------ gymnasium API
 

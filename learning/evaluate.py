@@ -17,7 +17,7 @@ import numpy as np
 from components.errors import MasterError, ScenarioError
 from cosim.master import Master
 from cosim.run import RunResult, run_scenario
-from cosim.scenario import load_scenario
+from cosim.scenario import load_scenario, scenario_variant
 from cosim.system import System, resolve
 from learning.checkpoint import Checkpoint
 from learning.config import LearningConfig, ResetConfig, parse_learning
@@ -106,7 +106,7 @@ def evaluate_checkpoint(checkpoint_path: Path, scenario_path: Path | None = None
     trained_scenario = checkpoint.scenario()
     scenario = load_scenario(scenario_path) if scenario_path is not None else trained_scenario
     if log and not scenario.logging.enabled:      # a learning scenario logs no runs; its evaluation does
-        scenario = dataclasses.replace(scenario, logging=dataclasses.replace(scenario.logging, enabled=True))
+        scenario = scenario_variant(scenario, {"logging.enabled": True})
     system = resolve(scenario)
     config = parse_learning(scenario)
     trained = parse_learning(trained_scenario)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from components.errors import HexapodError, MasterError
+from components.errors import MasterError, ScenarioError
 from cosim.master import Master
 from cosim.system import System
 from learning.config import LearningConfig
@@ -21,8 +21,8 @@ def instance_of_kind(system: System, kind: str) -> str:
     """The first instance of a registry component (the robot, the CPG), or an error naming what the scenario has."""
     found = system.of_kind(kind)
     if not found:
-        raise HexapodError(f"{system.scenario.path}: learning needs a '{kind}' component; the scenario has: "
-                           f"{', '.join(c.name for c in system.components)}")
+        raise ScenarioError(str(system.scenario.path), "components", f"learning needs a '{kind}' component; the "
+                            f"scenario has: {', '.join(c.name for c in system.components)}")
     return found[0].name
 
 
@@ -41,8 +41,8 @@ class ActionPeriods:
         step_s = system.scenario.experiment.step_s
         self.steps_per_action = round(config.action_period_s / step_s)
         if abs(self.steps_per_action * step_s - config.action_period_s) > 1e-9:
-            raise HexapodError(f"{system.scenario.path}: learning.action_period = {config.action_period_s} s is "
-                               f"not a whole number of {step_s} s steps")
+            raise ScenarioError(str(system.scenario.path), "learning.action_period",
+                                f"{config.action_period_s} s is not a whole number of {step_s} s steps")
         self.observer = Observer(master, self.robot, self.cpg)
         self.window = 0           #: the robot's statistics window (monitor_window), one per period
 

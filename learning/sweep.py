@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from components.errors import HexapodError
+from components.errors import HexapodError, ScenarioError
 from cosim.scenario import Scenario
 from cosim.system import System, resolve
 from learning.backends import process_start_method
@@ -56,8 +56,8 @@ def grid_axes(system: System, mu: str | None = None, phase_deg: str | None = Non
     one. Any other second action takes `--phase` in its own unit."""
     actions = parse_learning(system.scenario).actions
     if len(actions) != 2:
-        raise HexapodError(f"{system.scenario.path}: learning.actions: a sweep covers two actions, this scenario "
-                           f"declares {len(actions)} ({', '.join(a.input for a in actions)})")
+        raise ScenarioError(str(system.scenario.path), "learning.actions", f"a sweep covers two actions, this "
+                            f"scenario declares {len(actions)} ({', '.join(a.input for a in actions)})")
     first, second = actions
     low, high, n = parse_range(mu, "--mu") if mu else (first.low, first.high, 6)
     a = Axis(first.input, tuple(np.linspace(low, high, n)) if n > 1 else (low,))

@@ -38,7 +38,7 @@ def short_learning(changes: dict[str, object] | None = None) -> Scenario:
 
 
 def hexapod(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
-    """`hexapod ARGS` in the project folder (through `python -m cosim.cli`, the same entry point)."""
+    """`hexapod ARGS` in the project folder (through `python -m hexapod_cli`, the same entry point)."""
     return subprocess.run([sys.executable, "-m", "hexapod_cli", *args], capture_output=True, text=True, cwd=ROOT,
                           timeout=timeout)
 

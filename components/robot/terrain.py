@@ -222,6 +222,33 @@ PRESETS: dict[str, TerrainParameters] = {
     "up_slope_10deg": TerrainParameters(slope_rad=math.radians(10.0)),
 }
 
+#: Where each preset's numbers come from (the long form is the comment above PRESETS), for the README's table.
+PRESET_SOURCES: dict[str, str] = {
+    "flat": "a floor board under plastic feet: mu = 0.5 is the textbook static value for wood on wood and metal on "
+            "wood (kinetic 0.3); no measurement of the paper's floor exists",
+    "sand_paper": "the same support with an abrasive surface: an assumption (twice the floor's), not a measured value",
+    "soft_sand": "RFT with Li et al.'s generic coefficients; zeta from Bekker's pressure of the same sand at 1 cm "
+                 "under the 2 cm pad; mu = tan 28 deg on the rigid parts of a course",
+    "soft_sand_bekker": "Wong, *Theory of Ground Vehicles*, Table 2.3, dry sand (LLL): n = 1.1, k_c = 0.99 "
+                        "kN/m^(n+1), k_phi = 1528.43 kN/m^(n+2), 2 x 2 cm pad; mu = tan 28 deg, its friction angle",
+    "up_slope_10deg": "the flat floor tilted; mu > tan 10 deg = 0.176",
+}
+LAW_NAMES = {RIGID: "rigid", BEKKER: "Bekker", RFT: "RFT"}
+
+
+def preset_table_markdown() -> str:
+    """components/robot/README.md's table of the terrain presets, from PRESETS (a test keeps the README current)."""
+    lines = ["| preset | law | mu | k (N/m) | c (N.s/m) | zeta (N/cm^3) | slope | sub-step | source |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for name, t in PRESETS.items():
+        penalty = t.law != RFT
+        cells = (name, LAW_NAMES[t.law], f"{t.friction:.2f}", f"{t.normal_stiffness_n_per_m:.0e}" if penalty else "-",
+                 f"{t.normal_damping_n_s_per_m:g}" if penalty else "-",
+                 f"{t.rft_zeta_n_per_m3 * 1e-6:.4f}" if t.law == RFT else "-", f"{math.degrees(t.slope_rad):g} deg",
+                 f"{CONVERGED_SUB_STEP_S[t.law] * 1e3:g} ms", PRESET_SOURCES[name])
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
 
 @dataclass(frozen=True)
 class ContactResult:

@@ -16,6 +16,13 @@ def test_version_and_help():
         result = hexapod(command, "--help")
         assert result.returncode == 0, command
         assert "usage: hexapod" in result.stdout
+        if command == "bench":                       # the help lists the groups (bench/suite.py's GROUPS)
+            listed = {line.split(":")[0].strip() for line in result.stdout.split("groups:")[1].splitlines()[1:]
+                      if ": " in line}
+            assert listed == {"co-simulation", "master", "2ms", "defaults", "robot", "mujoco", "reset", "training",
+                              "ray", "long-run"}, listed
+    refused = hexapod("bench", "--only", "nothing")
+    assert refused.returncode == 2 and "invalid choice: 'nothing'" in refused.stderr
 
 
 def test_build_is_cached(cpg_fmu_path):
@@ -52,9 +59,11 @@ def test_verify_robot_passes_and_writes_json(tmp_path: Path, cpg_fmu_path, robot
     assert "0 failed" in result.stdout
     checks = json.loads(out.read_text())["components"]["robot"]["checks"]
     names = " ".join(c["name"] for c in checks)
-    for topic in ("eq. (4)", "eq. (3)", "eq. (6)", "Table 2", "rnea", "power balance", "Lagrangian", "free fall",
-                  "standing", "slope", "oracle", "convergence"):
-        assert topic in names
+    # `verify robot` runs once in the suite: every group of components/robot/verification.py must be in it
+    for topic in ("eq. (4)", "eq. (3)", "eq. (6)", "Table 2", "rnea", "power balance", "Lagrangian", "RFT generic form",
+                  "RFT mirror", "free fall", "standing", "Bekker", "RFT sand, standing", "slope", "energy balance",
+                  "friction cone", "oracle: one FMU step", "oracle: 2 s", "forward speed", "convergence"):
+        assert topic in names, topic
 
 
 @pytest.mark.slow

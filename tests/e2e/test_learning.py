@@ -151,3 +151,41 @@ def test_ctrl_c_during_training_saves_a_checkpoint_that_resumes(tmp_path, cpg_fm
     result = hexapod("train", str(scenario), "--resume", str(out / "interrupted.pt"), "--episodes", str(len(done) + 1),
                      "--out", str(tmp_path / "resumed"))
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_evaluate_ends_on_a_failed_step_like_the_env(four_episodes, tmp_path):
+    """`hexapod evaluate --scenario`: the policy on a scenario whose physics fails at the first touchdown; the
+    episode ends as an instability (as the env's does), the run is logged, the exit is 0."""
+    _, out = four_episodes
+    scenario = tmp_path / "failing.toml"
+    scenario.write_text(short_learning({"components.robot.parameters.max_penetration": 0.00001,
+                                        "experiment.max_step_halvings": 1}).text)
+    summary = tmp_path / "evaluate.json"
+    result = hexapod("evaluate", str(out / "final.pt"), "--scenario", str(scenario), "--out",
+                     str(tmp_path / "eval.mcap"), "--json", str(summary))
+    assert result.returncode == 0, result.stderr
+    data = json.loads(summary.read_text())
+    assert data["termination"].startswith("instability: ") and "penetrates" in data["termination"]
+    assert data["simulated_s"] < 1.0 and data["events"][-1]["kind"] == "error"
+
+
+def test_evaluate_and_the_greedy_evaluator_run_the_same_episode(four_episodes):
+    """The two users of learning/period.py: `hexapod evaluate`'s controller inside run_scenario and the training's
+    greedy evaluator stepping the env give the same actions from the same start."""
+    from cosim.system import resolve
+    from learning.config import parse_learning
+    from learning.evaluate import GreedyEvaluator, evaluate_checkpoint
+
+    result, out = four_episodes
+    _, run, mean_action, termination = evaluate_checkpoint(out / "final.pt", log=False)
+    scenario = short_learning()
+    evaluator = GreedyEvaluator(resolve(scenario), parse_learning(scenario))
+    try:
+        greedy = evaluator(result.learner)
+    finally:
+        evaluator.close()
+    assert termination == greedy["termination"] and run.simulated_s == pytest.approx(greedy["steps"] * 1.0)
+    for name, value in mean_action.items():
+        assert value == pytest.approx(greedy["mean_action"][name], rel=1e-12, abs=1e-12), name
+    assert run.main_metrics.forward_velocity_cm_per_s == pytest.approx(greedy["forward_velocity_cm_per_s"],
+                                                                       rel=1e-9, abs=1e-9)

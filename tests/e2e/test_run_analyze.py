@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from cosim.log_reader import read_log
+from cosim.scenario import load_scenario, scenario_variant
 from tests.helpers import ROOT, hexapod, interruptible
 
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))
@@ -133,6 +134,7 @@ def test_mistakes_are_messages_not_tracebacks(args, message):
 def test_a_bad_scenario_names_file_and_key(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text((ROOT / "scenarios" / "tripod_flat.toml").read_text().replace("stop = 20.0", "stop = -5.0"))
+    # (a file as a user mistypes it; the builder itself refuses a bad value before it reaches a file)
     result = hexapod("run", str(bad))
     assert result.returncode == 1
     assert f"{bad}: experiment.stop: must be after start" in result.stderr.replace("\n", "")
@@ -140,10 +142,9 @@ def test_a_bad_scenario_names_file_and_key(tmp_path):
 
 def test_a_failing_run_names_the_cause_and_closes_its_log(tmp_path, cpg_fmu_path, robot_fmu_path):
     scenario = tmp_path / "deep.toml"
-    text = (ROOT / "scenarios" / "tripod_flat.toml").read_text()
-    edited = text.replace("[components.robot.parameters]", "[components.robot.parameters]\nmax_penetration = 0.00001")
-    assert edited != text
-    scenario.write_text(edited.replace("max_step_halvings = 4", "max_step_halvings = 1"))
+    scenario.write_text(scenario_variant(load_scenario(ROOT / "scenarios" / "tripod_flat.toml"),
+                                         {"components.robot.parameters.max_penetration": 0.00001,
+                                          "experiment.max_step_halvings": 1}).text)
     out = tmp_path / "deep.mcap"
     result = hexapod("run", str(scenario), "--out", str(out))
     assert result.returncode == 1 and "Traceback" not in result.stderr

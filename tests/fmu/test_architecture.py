@@ -17,7 +17,7 @@ from components.fmi3.raw import RawFunctions
 from components.registry import Component
 from cosim.log_reader import read_log
 from cosim.run import run_scenario
-from cosim.scenario import parse_scenario
+from cosim.scenario import parse_scenario, scenario_variant
 from cosim.system import resolve
 from tests.fmus.discard_probe import spec as probe
 
@@ -95,8 +95,8 @@ def test_validate_false_runs_a_non_conforming_fmu_with_a_warning(probe_fmu, tmp_
     text = PROBE_SCENARIO.format(fmu=no_time, logs=tmp_path)
     with pytest.raises(ScenarioError, match=r"components\.probe\.fmu: .*independent variable.*validate = false"):
         resolve(parse_scenario(text, "probe.toml"))
-    text = text.replace("[components.probe]\n", "[components.probe]\nvalidate = false\n")
-    system = resolve(parse_scenario(text, str(tmp_path / "probe.toml")))
+    system = resolve(scenario_variant(parse_scenario(text, str(tmp_path / "probe.toml")),
+                                      {"components.probe.validate": False}))
     assert any("validate = false" in w for w in system.warnings)
     assert run_scenario(system, log=False).simulated_s == pytest.approx(0.5)
 

@@ -100,3 +100,17 @@ def test_stable_baselines3_ddpg_trains_on_the_env_unchanged(env):
     model.learn(total_timesteps=24)
     action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
     assert action.shape == (2,) and np.all(np.abs(action) <= 1.0)
+
+
+def test_a_failed_step_ends_the_episode_as_an_instability(cpg_fmu_path, robot_fmu_path):
+    """The physics leaving its valid region (a MasterError after every halving) terminates the episode with the
+    terminal reward; `hexapod evaluate` ends the same way (tests/e2e/test_learning.py)."""
+    environment = env_of(short_learning({**NO_RESET_NOISE, "components.robot.parameters.max_penetration": 0.00001,
+                                         "experiment.max_step_halvings": 1}))
+    try:
+        environment.reset(seed=0)
+        _, reward, terminated, truncated, info = environment.step(np.zeros(2, dtype=np.float32))
+    finally:
+        environment.close()
+    assert terminated and not truncated and info["termination"].startswith("instability: ")
+    assert "penetrates" in info["termination"] and info["reward_terms"]["terminal"] == -10.0

@@ -16,7 +16,7 @@ from cosim import mcap_log
 from cosim.log_reader import read_log
 from cosim.master import Master
 from cosim.run import default_log_path, open_log, run_scenario
-from cosim.scenario import parse_scenario
+from cosim.scenario import parse_scenario, scenario_variant
 from cosim.system import resolve
 from tests.fmus.discard_probe import spec as probe
 from tests.helpers import MINIMAL_SCENARIO
@@ -103,8 +103,7 @@ def test_save_state_needs_serialisation_too(tmp_path):
 
 
 def test_default_log_names_never_collide(tmp_path, monkeypatch, cpg_fmu_path, robot_fmu_path):
-    system = resolve(parse_scenario(BASE.replace("[experiment]", f'[logging]\ndirectory = "{tmp_path}"\n'
-                                                                 "[experiment]"), "same.toml"))
+    system = resolve(scenario_variant(parse_scenario(BASE, "same.toml"), {"logging.directory": str(tmp_path)}))
     with Master(system) as master:
         first, second = open_log(system, master, None), open_log(system, master, None)
         first.close()
@@ -136,7 +135,7 @@ def test_ctrl_c_while_the_log_closes_still_finishes_it(tmp_path, monkeypatch, cp
         real_close(self)
 
     monkeypatch.setattr(mcap_log.McapLog, "close", interrupted_close)
-    system = resolve(parse_scenario(BASE.replace("stop = 1.0", "stop = 0.2"), str(tmp_path / "s.toml")))
+    system = resolve(scenario_variant(parse_scenario(BASE, str(tmp_path / "s.toml")), {"experiment.stop": 0.2}))
     with pytest.raises(KeyboardInterrupt):
         run_scenario(system, log_path=tmp_path / "closing.mcap")
     log = read_log(tmp_path / "closing.mcap")

@@ -194,13 +194,11 @@ def test_leg_clearance_matches_the_python_reference_on_a_wide_stroke(cpg_fmu_pat
     from components.robot.clearance import leg_clearance
     from components.robot.reference import FOOT_FRAMES
     from cosim.master import Master
-    from cosim.scenario import parse_scenario
+    from cosim.scenario import load_scenario, scenario_variant
     from cosim.system import resolve
 
-    text = (ROOT / "scenarios" / "tripod_flat.toml").read_text().replace("mu_body = 1.0", "mu_body = 1.5")
-    text = text.replace("omega = 3.14", "omega = 6.28")
-    assert "mu_body = 1.5" in text and "omega = 6.28" in text
-    system = resolve(parse_scenario(text, str(tmp_path / "wide.toml")))
+    system = resolve(scenario_variant(load_scenario(ROOT / "scenarios" / "tripod_flat.toml"),
+                                      {"components.cpg.inputs.mu_body": 1.5, "components.cpg.inputs.omega": 6.28}))
     model = load_model()
     data = model.createData()
     knee_ids = [model.getJointId(f"leg{leg}_knee") for leg in range(1, 7)]

@@ -91,10 +91,9 @@ def test_the_loop_delays_are_as_documented(algorithm, cpg_fmu_path, robot_fmu_pa
     """Gauss-Seidel (cpg, robot, supervisor): the supervisor reads the robot's outputs of the same communication
     point, the CPG the supervisor's of the previous one. Jacobi: every link reads the previous point's outputs."""
     from cosim.master import Master
-    from cosim.scenario import parse_scenario
+    from cosim.scenario import load_scenario, scenario_variant
 
-    text = HILL.read_text().replace('algorithm = "gauss-seidel"', f'algorithm = "{algorithm}"')
-    system = resolve(parse_scenario(text, str(tmp_path / "loop.toml")))
+    system = resolve(scenario_variant(load_scenario(HILL), {"experiment.algorithm": algorithm}))
     same_point = algorithm == "gauss-seidel"
     with Master(system) as master:
         for _ in range(300):                            # 3 s: into the walk, the steering active

@@ -4,10 +4,14 @@ version (the build token hashes it) through subprocess, so refusing processes re
 
 from __future__ import annotations
 
+import multiprocessing.util
+import os
 import subprocess
 
 import fmpy  # noqa: F401 - its import runs ldconfig (ctypes.util.find_library): done here, before the guard
 import pytest
+
+from components.fmi3 import build
 
 
 class TierError(AssertionError):
@@ -22,6 +26,9 @@ def _no_builds_or_processes(monkeypatch: pytest.MonkeyPatch) -> None:
         return refused
 
     monkeypatch.setattr(subprocess, "Popen", refuse("started a process (an FMU build starts the compiler)"))
+    monkeypatch.setattr(os, "fork", refuse("forked a process"))
+    monkeypatch.setattr(multiprocessing.util, "spawnv_passfds", refuse("spawned a process"))
+    build._compiler_version.cache_clear()          # a build asks again, and so reaches the refused Popen
 
 
 @pytest.fixture(scope="session")

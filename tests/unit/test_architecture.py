@@ -128,3 +128,35 @@ def test_the_graph_sees_function_level_imports():
     graph = import_graph()
     assert "learning.train" in graph["hexapod_cli.learning_commands"]      # imported inside command_train
     assert "cosim.run" in graph["hexapod_cli.run_commands"]
+
+
+def test_robot_readme_terrain_table_is_current():
+    from components.robot.terrain import preset_table_markdown
+
+    assert preset_table_markdown() in (ROOT / "components" / "robot" / "README.md").read_text()
+
+
+def test_the_unit_tier_refuses_a_build_even_a_cached_one():
+    """tests/unit/conftest.py's guard: building the CPG FMU (a cache hit on a warm tree) is refused here."""
+    from components.cpg import fmu as cpg_fmu
+    from tests.unit.conftest import TierError
+
+    with pytest.raises(TierError, match="started a process"):
+        cpg_fmu.build()
+
+
+def test_both_backends_implement_the_rollouts_interface():
+    """learning/backends.py's Rollouts: the local processes and the Ray actors have every method with its
+    parameters (the trainer steps either through it)."""
+    import inspect
+
+    from learning.backends import LocalRollouts, Rollouts
+    from learning.ray_backend import RayRollouts
+
+    methods = {name: inspect.signature(member) for name, member in vars(Rollouts).items()
+               if callable(member) and not name.startswith("_")}
+    assert set(methods) == {"reset", "step_async", "step_wait", "get_states", "set_states", "close"}
+    for backend in (LocalRollouts, RayRollouts):
+        for name, signature in methods.items():
+            assert list(inspect.signature(getattr(backend, name)).parameters) == list(signature.parameters), \
+                (backend.__name__, name)

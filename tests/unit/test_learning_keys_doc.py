@@ -8,7 +8,7 @@ import dataclasses
 import pytest
 
 from components.errors import ScenarioError
-from cosim.scenario import load_scenario
+from cosim.scenario import load_scenario, scenario_variant
 from learning import config_docs
 from learning.config import parse_learning
 from tests.helpers import LEARN_FLAT
@@ -28,7 +28,7 @@ def test_every_key_read_is_documented_and_every_documented_key_is_read():
             target = target.setdefault(table, {})
         target[leaf] = [dataclasses.asdict(a) for a in value] if key == "actions" else (
             list(value) if isinstance(value, tuple) else value)
-    scenario = dataclasses.replace(load_scenario(LEARN_FLAT), learning=section)
-    assert parse_learning(scenario) == parse_learning(dataclasses.replace(scenario, learning={}))
+    scenario = scenario_variant(load_scenario(LEARN_FLAT), {"learning": section})
+    assert parse_learning(scenario) == parse_learning(scenario_variant(scenario, {"learning": {}}))
     with pytest.raises(ScenarioError, match="learning.reward.kv_per_n: unknown key"):
-        parse_learning(dataclasses.replace(scenario, learning={"reward": {"kv_per_n": 1.0}}))
+        parse_learning(scenario_variant(scenario, {"learning.reward.kv_per_n": 1.0}))
