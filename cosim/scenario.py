@@ -8,7 +8,6 @@ ranges, presets, log channels).
 
 from __future__ import annotations
 
-import copy
 import difflib
 import math
 import re
@@ -433,7 +432,7 @@ def scenario_variant(base: Scenario, changes: Mapping[str, Any], name: str | Non
                 raise ScenarioError(str(base.path), key_path, "cannot be removed: the scenario does not set it")
             del table[leaf]
         else:
-            table[leaf] = copy.deepcopy(value)
+            table[leaf] = value           # the data is the base text's own parse: nothing is shared
     if name is not None:
         data["name"] = name
     described = ", ".join(f"{k} = {'(removed)' if v is REMOVE else _short(v)}" for k, v in changes.items())

@@ -136,6 +136,23 @@ def test_robot_readme_terrain_table_is_current():
     assert preset_table_markdown() in (ROOT / "components" / "robot" / "README.md").read_text()
 
 
+def test_a_filled_compiler_version_cache(monkeypatch):
+    """Fills the build's compiler-version cache (with a stand-in compiler) for the test after this one."""
+    import subprocess
+
+    from components.fmi3 import build
+
+    monkeypatch.setattr(subprocess, "run", lambda *a, **k: subprocess.CompletedProcess(a, 0, "cc 0.0\n", ""))
+    assert build._compiler_version("stand-in-cc") == "cc 0.0\n" and build._compiler_version.cache_info().currsize
+
+
+def test_the_guard_empties_the_compiler_version_cache_before_each_test():
+    """Else a build whose compiler version is cached would never start a process, and pass the guard."""
+    from components.fmi3 import build
+
+    assert build._compiler_version.cache_info().currsize == 0
+
+
 def test_the_unit_tier_refuses_a_build_even_a_cached_one():
     """tests/unit/conftest.py's guard: building the CPG FMU (a cache hit on a warm tree) is refused here."""
     from components.cpg import fmu as cpg_fmu

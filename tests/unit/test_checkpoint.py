@@ -35,6 +35,7 @@ def test_a_checkpoint_round_trips(tmp_path):
     ({"version": CHECKPOINT_VERSION + 1}, "not a hexapod training checkpoint"),
     ({"version": CHECKPOINT_VERSION, "learner": {}}, "a checkpoint without global_step"),
     ("no meta text", "a checkpoint without meta.scenario_text"),
+    ("meta not a table", "a checkpoint without meta$"),
 ])
 def test_what_is_not_a_checkpoint_is_named(tmp_path, content, message):
     path = tmp_path / "bad.pt"
@@ -43,6 +44,10 @@ def test_what_is_not_a_checkpoint_is_named(tmp_path, content, message):
     elif content == "no meta text":
         checkpoint = _checkpoint()
         del checkpoint.meta["scenario_text"]
+        checkpoint.save(path)
+    elif content == "meta not a table":
+        checkpoint = _checkpoint()
+        checkpoint.meta = "x"
         checkpoint.save(path)
     elif content is not None:
         torch.save(content, path)

@@ -27,6 +27,12 @@ def test_each_documented_table_is_the_one_the_references_give(document, marker):
         "python -m bench.reference_results --tables")
 
 
+def test_a_references_main_metrics_are_its_robots():
+    """`metrics` is the first instance's (the robot's) entry of `components`: the two copies agree in every file."""
+    for name, reference in ref.committed_references().items():
+        assert reference["metrics"] == next(iter(reference["components"].values())), name
+
+
 def test_the_table_shows_each_region_of_a_course():
     """A course's row carries every region the robot reached (a change of the renderer that drops them fails)."""
     table = ref.scenario_table(ref.committed_references())
