@@ -5,12 +5,13 @@ checked by the tests, and the tables of README.md and components/robot/README.md
     python -m bench.reference_results            # rerun everything, rewrite the files and the tables
     python -m bench.reference_results --tables   # rewrite the tables from the committed files only
 
-A reference records the toolchain it was made with (the FMUs' instantiation tokens, which hash their sources
-and the compiler's version, and the numerical packages). The same toolchain reproduces a run bit for bit, so
-the test then holds every number to round-off (`SAME_BUILD_RTOL`); another one (a new compiler, another
-Pinocchio) changes the last digits of a contact-rich walk, which grow over 20 s, so the test then holds the
-headline figures to `OTHER_BUILD_RTOL`. Regenerate after a change that is meant to change results, and say
-in the commit what moved and why.
+A reference records the toolchain it was made with: the compilers' and the numerical packages' versions,
+Python and the C library (and, for information, the FMUs' instantiation tokens). On the same toolchain a run
+is reproduced bit for bit, whatever the sources, so the test then holds every number to round-off
+(`SAME_BUILD_RTOL`): a change of the FMUs' or the master's code that moves any result fails it until the
+references are regenerated (say in the commit what moved and why). Another toolchain (a new compiler,
+another Pinocchio) changes the last digits of a contact-rich walk, which grow over 20 s, so the test then
+holds the headline figures to `OTHER_BUILD_RTOL`.
 """
 
 from __future__ import annotations
@@ -60,13 +61,23 @@ def reference_path(scenario: Path) -> Path:
 
 
 def toolchain(system: System) -> dict[str, object]:
-    """What decides a run's last digits: each FMU's instantiation token (its sources and compiler) and the
-    numerical packages' versions."""
+    """What decides a run's last digits besides the code: the compilers, the numerical packages, Python and the C
+    library (`same_toolchain` compares these); and, for information, each FMU's instantiation token."""
+    from components.fmi3.build import C_COMPILER, compiler_version
     from components.fmi3.importer import read_description
 
-    return {"fmus": {c.name: read_description(c.fmu_path).instantiationToken for c in system.components},
+    return {"compilers": {name: compiler_version(name).splitlines()[0] for name in (C_COMPILER, "g++")},
             "packages": {name: package_version(name) for name in PACKAGES},
-            "python": platform.python_version(), "libc": " ".join(platform.libc_ver())}
+            "python": platform.python_version(), "libc": " ".join(platform.libc_ver()),
+            "fmus": {c.name: read_description(c.fmu_path).instantiationToken for c in system.components}}
+
+
+def same_toolchain(a: dict, b: dict) -> bool:
+    """Whether two references' toolchains give bit-identical runs of the same code (the FMU tokens left out:
+    they change with the sources, and a source change must not move a result unnoticed)."""
+    def key(chain: dict) -> dict:
+        return {k: v for k, v in chain.items() if k != "fmus"}
+    return key(a) == key(b)
 
 
 def summary(system: System, result: RunResult) -> dict[str, object]:

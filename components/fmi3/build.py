@@ -81,6 +81,11 @@ class BuildResult:
     rebuilt: bool
 
 
+def compiler_version(compiler: str) -> str:
+    """`compiler --version`'s output (cached), or BuildError."""
+    return _compiler_version(compiler)
+
+
 @functools.cache
 def _compiler_version(compiler: str) -> str:
     try:

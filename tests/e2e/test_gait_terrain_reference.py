@@ -15,7 +15,7 @@ from tests.fmu.test_reference_results import numbers_differ
 def test_every_gait_on_every_terrain_reproduces_its_reference(cpg_fmu_path, robot_fmu_path):
     expected = json.loads(ref.GAIT_TERRAIN.read_text())
     actual = json.loads(json.dumps(ref.gait_terrain(expected["stop_s"])))
-    if actual["toolchain"] == expected["toolchain"]:
+    if ref.same_toolchain(actual["toolchain"], expected["toolchain"]):
         differ = numbers_differ(expected["speeds"], actual["speeds"], ref.SAME_BUILD_RTOL)
     else:
         def whole(table: dict) -> dict:

@@ -42,7 +42,7 @@ def headline(summary: dict) -> dict:
 def test_a_shipped_scenario_reproduces_its_reference(path, cpg_fmu_path, robot_fmu_path):
     expected = json.loads(ref.reference_path(path).read_text())
     actual = json.loads(json.dumps(ref.run_reference(path)))          # through JSON, as the file was written
-    if actual["toolchain"] == expected["toolchain"]:
+    if ref.same_toolchain(actual["toolchain"], expected["toolchain"]):
         keys = ("simulated_s", "metrics", "components", "events")
         differ = numbers_differ({k: expected[k] for k in keys}, {k: actual[k] for k in keys}, ref.SAME_BUILD_RTOL)
     else:
