@@ -66,13 +66,14 @@ def _replay_inputs(master: object, steps: int) -> list[object]:
 
 def overhead_figures(repeats: int) -> list[Figure]:
     """The master's share of a communication step: master steps against the same FMUs stepped directly with
-    the inputs of the same walk replayed (the same contacts, the same work inside the FMUs)."""
+    the inputs of the same walk replayed (the same contacts, the same work inside the FMUs); and the whole
+    co-simulation (`run_scenario`, no log) per step against the same doStep calls."""
     from cosim.master import Master
+    from cosim.run import run_scenario
 
     system = tripod_system()
     steps = 200
-    with Master(system) as master:
-        master.advance(1.0)
+    with Master(system) as master:           # the first 2 s of the walk, as run_scenario steps them below
         start_state = master.save_state()
         replay = _replay_inputs(master, steps)
         cpg, robot = master.instances["cpg"], master.instances["robot"]
@@ -94,12 +95,18 @@ def overhead_figures(repeats: int) -> list[Figure]:
                 robot.do_step_to(t0 + n * h, False)
             return (time.perf_counter() - start) / steps
 
-        whole, physics = interleaved(max(repeats, 5) * 2, master_steps, fmu_steps)
+        def cosim_steps() -> float:          # the whole co-simulation as `hexapod run --no-log` steps it
+            return run_scenario(system, 2.0, log=False).wall_s / round(2.0 / master.step_s)
+
+        whole, physics, cosim = interleaved(max(repeats, 5) * 2, master_steps, fmu_steps, cosim_steps)
     overhead = [(a - b) * 1e6 for a, b in zip(whole, physics, strict=True)]
     h = system.scenario.experiment.step_s
     return [
         difference_figure("master + exchange overhead per 10 ms step", overhead, [w * 1e6 for w in whole],
                           "the whole master step", "us", "ratio <= 0.2"),
+        Figure("co-simulation step, no log (run_scenario: master, sampling, metrics) against its FMUs' doStep calls",
+               statistics.median(cosim) * 1e6, statistics.median(physics) * 1e6,
+               "the same FMUs stepped directly with the same inputs", "us", "ratio <= 1.15"),
         Figure("real-time factor the FMUs' doStep calls alone allow (1 ms physics)", h / statistics.median(physics),
                100.0, "target 100", "x", "ratio >= 1"),
     ]

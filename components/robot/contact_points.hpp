@@ -32,6 +32,14 @@ struct Points {
     bool element_across[N_RFT_ELEMENTS];
     double element_area[N_RFT_ELEMENTS];
     bool live[N_RFT_ELEMENTS] = {};
+
+    /* Back to "nothing computed": what contact_points() writes only for some points (Jacobians and velocities of
+     * the points below a surface, the live plates) is read only where it wrote it, once these are reset. */
+    void clear() {
+        for (Point &point : contact) { point.has_jacobian = false; point.velocity.setZero(); }
+        for (Point &point : ankle) { point.has_jacobian = false; point.velocity.setZero(); }
+        for (bool &flag : live) flag = false;
+    }
 };
 
 /* The leg a plate belongs to, or -1 for the body's. */

@@ -7,6 +7,7 @@
 #include "servo.hpp"
 #include "contact_points.hpp"
 #include "clearance.hpp"
+#include "block_solve.hpp"
 
 namespace {
 
@@ -49,12 +50,16 @@ struct Assembly {
     RftResult plates[N_RFT_ELEMENTS];     /* RFT plates (anchors after the step) */
 };
 
-/* Adds J^T (f - h K v) and J^T (h C + h^2 K) J of one point to the system. */
+/* Adds J^T (f - h K v) and J^T (h C + h^2 K) J of one point to the system (coefficient-wise products: at these
+ * fixed sizes Eigen's default product would go through its blocked GEMM path). */
 void add_point(const Point &point, const Vector3 &force, const Matrix3 &stiffness, const Matrix3 &damping, double h,
                MatrixV &matrix, VectorV &generalized_force) {
     const CompactJacobian &jc = point.jacobian;
-    const Eigen::Matrix<double, CONTACT_COLUMNS, 1> generalized = jc.transpose() * (force - h * (stiffness * point.velocity));
-    const Eigen::Matrix<double, CONTACT_COLUMNS, CONTACT_COLUMNS> block = jc.transpose() * (h * damping + h * h * stiffness) * jc;
+    const Vector3 applied = force - h * stiffness.lazyProduct(point.velocity);
+    const Eigen::Matrix<double, CONTACT_COLUMNS, 1> generalized = jc.transpose().lazyProduct(applied);
+    const Matrix3 coupling = h * damping + h * h * stiffness;
+    const Eigen::Matrix<double, 3, CONTACT_COLUMNS> coupled = coupling.lazyProduct(jc);
+    const Eigen::Matrix<double, CONTACT_COLUMNS, CONTACT_COLUMNS> block = jc.transpose().lazyProduct(coupled);
     for (int i = 0; i < CONTACT_COLUMNS; i++) {
         generalized_force[point.columns[i]] += generalized[i];
         for (int k = 0; k < CONTACT_COLUMNS; k++) matrix(point.columns[i], point.columns[k]) += block(i, k);
@@ -93,16 +98,16 @@ struct SlipGuess {
     Vector3 motion[N_RFT_ELEMENTS];
 };
 
-/* The RFT plates and penalty contacts added to a copy of the base system and solved, with the slip guess.
- * Discard when a point is deeper than max_penetration. */
+/* The RFT plates (where the course has sand) and penalty contacts added to a copy of the base system and solved,
+ * with the slip guess, by the system's block structure (block_solve.hpp: exact, symmetric or not). Discard when a
+ * point is deeper than max_penetration. */
 fmi3Status solve_with_contacts(Instance *inst, const Points &points, const Assembly &base, const SlipGuess &guess,
-                               double h, double t_start, Assembly &a, VectorV &acceleration) {
+                               double h, double t_start, bool sand, Assembly &a, VectorV &acceleration) {
     const ModelVariables &var = inst->data.var;
     const ModelInternal &s = inst->data.internal;
     a.matrix = base.matrix;
     a.force = base.force;
-    bool symmetric = true;          /* a slipping contact's coupling of friction to the normal force is not */
-    for (int e = 0; e < N_RFT_ELEMENTS; e++) {
+    for (int e = 0; sand && e < N_RFT_ELEMENTS; e++) {
         RftResult &plate = a.plates[e];
         plate = element_contact(var, s, points, e, guess.plate[e] ? &guess.motion[e] : nullptr);
         if (plate.engaged) add_point(points.element[e], plate.force, plate.stiffness, plate.damping, h, a.matrix, a.force);
@@ -112,7 +117,6 @@ fmi3Status solve_with_contacts(Instance *inst, const Points &points, const Assem
         Contact &result = a.contacts[c];
         result = contact(var, s, point.position, point.velocity, Vector3(s.anchor[c]), s.sinkage[c], guess.contact[c],
                          guess.released[c]);
-        symmetric &= !(result.active && result.slipping);
         if (result.compression > var.max_penetration) {
             shell_log(inst, fmi3Discard, "logStatusDiscard",
                       "fmi3DoStep: %s penetrates the ground by %g m (> max_penetration = %g m) at t = %.6f s",
@@ -121,8 +125,7 @@ fmi3Status solve_with_contacts(Instance *inst, const Points &points, const Assem
         }
         if (result.active) add_point(point, result.force, result.stiffness, result.damping, h, a.matrix, a.force);
     }
-    acceleration = symmetric ? Eigen::Matrix<double, ROBOT_NV, 1>(a.matrix.llt().solve(a.force))
-                             : Eigen::Matrix<double, ROBOT_NV, 1>(a.matrix.partialPivLu().solve(a.force));
+    acceleration = block_solve::solve(a.matrix, a.force);
     return fmi3OK;
 }
 
@@ -207,19 +210,29 @@ void monitor(Context &ctx, const Points &points, const double *tau, double start
 
 /* One sub-step of length h ending at t_end: assemble (dynamics, servos, RFT), contacts, solve; a sticking contact
  * whose applied force left the friction cone slips and the step is solved again; integrate. */
+/* A sub-step's scratch: written before it is read in every sub-step (`Points::clear` resets what is read
+ * conditionally), so it is made once per thread instead of zero-initialised each time (about 45 kB). */
+struct Scratch {
+    Assembly base, pass;
+    Points points;
+};
+
 fmi3Status sub_step(Instance *inst, double h, double t_end, StepTotals &totals) {
     Context &ctx = *context(inst);
     const ModelVariables &var = inst->data.var;
     ModelInternal &s = inst->data.internal;
-    Assembly base, a;
-    Points points;
+    thread_local Scratch scratch;
+    Assembly &base = scratch.base, &a = scratch.pass;
+    Points &points = scratch.points;
+    points.clear();
+    const bool sand = has_sand(s);
     assemble_dynamics(ctx, var, s, h, points, base);
     const VectorV v = Eigen::Map<const VectorV>(s.v);
     SlipGuess guess;
     VectorV acceleration, v_next;
     double worst_ratio = 0.0;
     for (int pass = 0; pass < MAX_CONE_PASSES; pass++) {
-        const fmi3Status status = solve_with_contacts(inst, points, base, guess, h, t_end - h, a, acceleration);
+        const fmi3Status status = solve_with_contacts(inst, points, base, guess, h, t_end - h, sand, a, acceleration);
         if (status != fmi3OK) return status;
         v_next = v + h * acceleration;
         bool changed = false;
@@ -240,7 +253,7 @@ fmi3Status sub_step(Instance *inst, double h, double t_end, StepTotals &totals) 
                 changed = true;
             }
         }
-        for (int e = 0; e < N_RFT_ELEMENTS; e++) {
+        for (int e = 0; sand && e < N_RFT_ELEMENTS; e++) {
             const RftResult &plate = a.plates[e];
             if (!plate.engaged || plate.slipping) continue;
             const Point &element = points.element[e];
@@ -266,7 +279,7 @@ fmi3Status sub_step(Instance *inst, double h, double t_end, StepTotals &totals) 
     applied_torques(base, v, v_next, h, tau, totals);
     std::memcpy(s.last_tau, tau, sizeof(tau));
     integrate(ctx, a, v_next, h, s);
-    keep_plates(var, a, points, v_next, h, s);
+    if (sand) keep_plates(var, a, points, v_next, h, s);    /* without sand every plate stays out of it */
     monitor(ctx, points, tau, start_tilt, body_touches, worst_ratio, s);
     std::string why;
     if (!finite_state(s, var.max_speed, why)) {

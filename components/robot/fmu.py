@@ -301,7 +301,8 @@ def cmeel_prefix() -> Path:
 
 
 #: The parts of model.cpp's translation unit, in the order it includes them (each named after its Python twin).
-MODEL_PARTS = ("robot_common", "servo", "terrain", "contact", "rft", "clearance", "contact_points", "dynamics")
+MODEL_PARTS = ("robot_common", "servo", "terrain", "contact", "rft", "clearance", "contact_points", "block_solve",
+               "dynamics")
 
 
 def spec() -> ModelSpec:
