@@ -9,7 +9,8 @@
  *
  * with 6 x 6 A_bb and 3 x 3 A_ii. Eliminating the legs leaves the base's 6 x 6 Schur complement
  * S = A_bb - sum_i A_bi A_ii^-1 A_ib: one 6 x 6 and six 3 x 3 factorizations instead of a dense 24 x 24 one.
- * Exact for the unsymmetric case too (a slipping contact's friction follows its normal force): every block is
+ * Exact for the unsymmetric case too (a slipping contact's friction follows its normal force): a leg's 3 x 3 block
+ * (its mass matrix plus servo and contact terms: well conditioned) is inverted in closed form, the Schur complement
  * factorized by LU with partial pivoting. Eigen only, so tests can compile it alone (tests/fmu/test_block_solve.py).
  */
 #pragma once
@@ -34,9 +35,9 @@ inline Vector solve(const Matrix &a, const Vector &b) {
     Eigen::Matrix<double, LEG, 1> own[LEGS];             /* A_ii^-1 f_i */
     for (int i = 0; i < LEGS; i++) {
         const int r = BASE + LEG * i;
-        const Eigen::PartialPivLU<Eigen::Matrix<double, LEG, LEG>> leg(a.block<LEG, LEG>(r, r));
-        coupling[i] = leg.solve(a.block<LEG, BASE>(r, 0));
-        own[i] = leg.solve(b.segment<LEG>(r));
+        const Eigen::Matrix<double, LEG, LEG> inverse = a.block<LEG, LEG>(r, r).inverse();   /* cofactors */
+        coupling[i] = inverse.lazyProduct(a.block<LEG, BASE>(r, 0));
+        own[i] = inverse.lazyProduct(b.segment<LEG>(r));
         schur.noalias() -= a.block<BASE, LEG>(0, r).lazyProduct(coupling[i]);
         rhs.noalias() -= a.block<BASE, LEG>(0, r).lazyProduct(own[i]);
     }

@@ -192,24 +192,28 @@ void applied_torques(const Assembly &a, const VectorV &v, const VectorV &v_next,
     totals.abs_work += std::fabs(power) * h;
 }
 
-/* The window statistics of one sub-step: applied torques, end speeds, the start pose's tilt, clearance, body
- * contact and the contacts' friction ratio. */
+/* The window statistics of one sub-step: applied torques, end speeds, the start pose's tilt, body contact and the
+ * contacts' friction ratio; the legs' clearance where `clearance` is asked for (once per communication step: the
+ * learner's leg-collision event reads it per action period, and it costs 3 % of a sub-step). */
 void monitor(Context &ctx, const Points &points, const double *tau, double start_tilt[2], bool body_touches,
-             double friction_ratio, ModelInternal &s) {
+             double friction_ratio, bool clearance, ModelInternal &s) {
     for (int j = 0; j < N_JOINTS; j++) {
         s.peak_abs_qdot[j] = std::fmax(s.peak_abs_qdot[j], std::fabs(s.v[BASE_NV + j]));
         s.peak_abs_tau[j] = std::fmax(s.peak_abs_tau[j], std::fabs(tau[j]));
     }
     for (int i = 0; i < 2; i++) s.peak_tilt[i] = std::fmax(s.peak_tilt[i], start_tilt[i]);
-    Vector3 feet[N_LEGS];
-    for (int leg = 0; leg < N_LEGS; leg++) feet[leg] = points.contact[leg].position;
-    s.min_leg_clearance = std::fmin(s.min_leg_clearance, leg_clearance(ctx, feet));
+    if (clearance) {
+        Vector3 feet[N_LEGS];
+        for (int leg = 0; leg < N_LEGS; leg++) feet[leg] = points.contact[leg].position;
+        s.min_leg_clearance = std::fmin(s.min_leg_clearance, leg_clearance(ctx, feet));
+    }
     s.peak_friction_ratio = std::fmax(s.peak_friction_ratio, friction_ratio);
     if (body_touches) s.fallen_in_window = 1;
 }
 
 /* One sub-step of length h ending at t_end: assemble (dynamics, servos, RFT), contacts, solve; a sticking contact
- * whose applied force left the friction cone slips and the step is solved again; integrate. */
+ * whose applied force left the friction cone slips and the step is solved again; integrate. `clearance`: also
+ * measure the legs' clearance (at the sub-step's start) for the window statistics. */
 /* A sub-step's scratch: written before it is read in every sub-step (`Points::clear` resets what is read
  * conditionally), so it is made once per thread instead of zero-initialised each time (about 45 kB). */
 struct Scratch {
@@ -217,7 +221,7 @@ struct Scratch {
     Points points;
 };
 
-fmi3Status sub_step(Instance *inst, double h, double t_end, StepTotals &totals) {
+fmi3Status sub_step(Instance *inst, double h, double t_end, StepTotals &totals, bool clearance) {
     Context &ctx = *context(inst);
     const ModelVariables &var = inst->data.var;
     ModelInternal &s = inst->data.internal;
@@ -280,7 +284,7 @@ fmi3Status sub_step(Instance *inst, double h, double t_end, StepTotals &totals) 
     std::memcpy(s.last_tau, tau, sizeof(tau));
     integrate(ctx, a, v_next, h, s);
     if (sand) keep_plates(var, a, points, v_next, h, s);    /* without sand every plate stays out of it */
-    monitor(ctx, points, tau, start_tilt, body_touches, worst_ratio, s);
+    monitor(ctx, points, tau, start_tilt, body_touches, worst_ratio, clearance, s);
     std::string why;
     if (!finite_state(s, var.max_speed, why)) {
         shell_log(inst, fmi3Discard, "logStatusDiscard", "fmi3DoStep: %s at t = %.6f s", why.c_str(), t_end);

@@ -250,7 +250,8 @@ def _outputs() -> tuple[Variable, ...]:
             "m"),
         out("window_peak_abs_qdot", "largest |qdot| per joint since monitor_window changed", "rad/s", (N_JOINTS,)),
         out("window_peak_abs_tau", "largest |tau| per joint since monitor_window changed", "N.m", (N_JOINTS,)),
-        out("window_min_leg_clearance", "smallest leg_clearance since monitor_window changed", "m"),
+        out("window_min_leg_clearance", "smallest leg_clearance since monitor_window changed (measured once per "
+                                        "communication step)", "m"),
         out("window_peak_tilt", "largest |roll| and |pitch - terrain pitch| since monitor_window changed", "rad",
             (2,)),
         out("window_peak_friction_ratio",

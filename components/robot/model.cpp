@@ -263,7 +263,7 @@ fmi3Status model_do_step(Instance *inst, double step_s) {
     if (v.monitor_window != inst->data.internal.window_id) restart_window(v, inst->data.internal);
     try {
         for (long i = 0; i < n_sub; i++) {
-            const fmi3Status status = sub_step(inst, h, inst->data.time + (double)(i + 1) * h, totals);
+            const fmi3Status status = sub_step(inst, h, inst->data.time + (double)(i + 1) * h, totals, i == n_sub - 1);
             if (status != fmi3OK) return status;
         }
         v.step_abs_work = totals.abs_work;
