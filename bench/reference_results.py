@@ -20,10 +20,10 @@ import argparse
 import hashlib
 import json
 import platform
-import re
 from collections.abc import Callable
 from pathlib import Path
 
+from components import doc_blocks
 from components.cpg.gaits import GAITS
 from components.robot.terrain import PRESETS
 from cosim.run import RunResult, run_scenario, run_summary
@@ -175,28 +175,18 @@ DOCUMENTS: dict[Path, dict[str, Callable[[], str]]] = {
 }
 
 
-def _block(marker: str) -> re.Pattern[str]:
-    return re.compile(rf"(<!-- reference:{marker} -->\n)(.*?)(\n?<!-- /reference:{marker} -->)", re.S)
-
-
 def documented_table(document: Path, marker: str) -> str | None:
     """The table a document holds between the markers, or None if it has none."""
-    found = _block(marker).search(document.read_text())
-    return found.group(2) if found else None
+    return doc_blocks.block(document, "reference", marker)
 
 
 def write_tables() -> list[Path]:
-    written = []
     for document, tables in DOCUMENTS.items():
         text = document.read_text()
         for marker, render in tables.items():
-            if not _block(marker).search(text):
-                raise SystemExit(f"{document}: no <!-- reference:{marker} --> block")
-            table = render()
-            text = _block(marker).sub(lambda m, table=table: m.group(1) + table + "\n" + m.group(3).lstrip("\n"), text)
+            text = doc_blocks.replace(text, "reference", marker, render())
         document.write_text(text)
-        written.append(document)
-    return written
+    return list(DOCUMENTS)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import importlib
 import json
 import platform
 import sys
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from types import ModuleType
 
 from rich.console import Console
 from rich.table import Table
@@ -51,54 +53,36 @@ class Group:
     in_quick: bool = True
 
 
-def _cosim(name: str) -> Callable:
-    def run(s: Settings) -> list[Figure]:
-        from bench import cosim_figures as f
-
-        return {"co-simulation": lambda: f.cosim_figures(s.duration_s, s.repeats),
-                "master": lambda: f.overhead_figures(s.repeats),
-                "2ms": lambda: f.coarse_physics_figure(s.duration_s, s.repeats),
-                "defaults": lambda: f.converged_default_figures(s.duration_s, s.repeats),
-                "reset": lambda: f.reset_figures(s.repeats),
-                "long-run": f.long_run_figures}[name]()
-    return run
-
-
-def _physics(name: str) -> Callable:
-    def run(s: Settings) -> list[Figure] | tuple[list[Figure], dict[str, float]]:
-        from bench import physics_figures as f
-
-        return f.robot_figures(s.repeats) if name == "robot" else f.mujoco_figures(max(s.duration_s, 6.0), s.repeats)
-    return run
-
-
-def _learning(name: str) -> Callable:
-    def run(s: Settings) -> tuple[list[Figure], dict[str, float]]:
-        from bench import learning_figures as f
-
-        return f.training_figures(s.repeats, s.quick) if name == "training" else f.ray_figures(s.quick)
-    return run
+def _module(name: str) -> ModuleType:
+    """A figures module, imported when its group runs (so `hexapod --help` stays light)."""
+    return importlib.import_module(f"bench.{name}")
 
 
 #: Every group, in the order they run and print.
 GROUPS: tuple[Group, ...] = (
     Group("co-simulation", "real-time factor of the tripod walk without and with the default logging; the logging "
-                           "cost per logged point", _cosim("co-simulation")),
+                           "cost per logged point",
+          lambda s: _module("cosim_figures").cosim_figures(s.duration_s, s.repeats)),
     Group("master", "the master's overhead: master steps against the same FMU steps with the inputs replayed",
-          _cosim("master")),
-    Group("2ms", "the co-simulation at 2 ms physics against the default 1 ms", _cosim("2ms")),
-    Group("defaults", "RFT sand at its converged 0.5 ms sub-step against the flat floor at 1 ms", _cosim("defaults")),
+          lambda s: _module("cosim_figures").overhead_figures(s.repeats)),
+    Group("2ms", "the co-simulation at 2 ms physics against the default 1 ms",
+          lambda s: _module("cosim_figures").coarse_physics_figure(s.duration_s, s.repeats)),
+    Group("defaults", "RFT sand at its converged 0.5 ms sub-step against the flat floor at 1 ms",
+          lambda s: _module("cosim_figures").converged_default_figures(s.duration_s, s.repeats)),
     Group("robot", "robot FMU per physics sub-step against bare Pinocchio in C++ (ABA + contact) and the Python "
-                   "reference", _physics("robot")),
+                   "reference", lambda s: _module("physics_figures").robot_figures(s.repeats)),
     Group("mujoco", "MuJoCo on the same robot, driven by the same references: steps per second and forward "
-                    "velocity (elliptic and pyramidal cones)", _physics("mujoco")),
+                    "velocity (elliptic and pyramidal cones)",
+          lambda s: _module("physics_figures").mujoco_figures(max(s.duration_s, 6.0), s.repeats)),
     Group("reset", "episode reset: restoring a saved system state against Master.reset() and re-instantiating",
-          _cosim("reset")),
+          lambda s: _module("cosim_figures").reset_figures(s.repeats)),
     Group("training", "DDPG in the loop: environment steps per second with 1 and 2 workers, the learner's cost per "
-                      "update, the paper's schedule projected", _learning("training")),
+                      "update, the paper's schedule projected",
+          lambda s: _module("learning_figures").training_figures(s.repeats, s.quick)),
     Group("ray", "the Ray backend against local processes: sweep points and training steps per second",
-          _learning("ray")),
-    Group("long-run", "a 3600 s run against 60 s ones (not in --quick)", _cosim("long-run"), in_quick=False),
+          lambda s: _module("learning_figures").ray_figures(s.quick)),
+    Group("long-run", "a 3600 s run against 60 s ones (not in --quick)",
+          lambda s: _module("cosim_figures").long_run_figures(), in_quick=False),
 )
 
 

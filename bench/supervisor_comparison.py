@@ -82,16 +82,16 @@ HOLD_LINKS = [{"from": "robot.base_linear_velocity[0]", "to": "supervisor.veloci
 
 
 def straight(gait: int, terrain: str, held: bool) -> Scenario:
-    """20 s of one gait on one terrain preset (tripod_flat.toml's CPG otherwise), heading held or open loop."""
-    base = load_scenario(ROOT / "scenarios" / "tripod_flat.toml")
-    changes: dict[str, object] = {"components.cpg.inputs.gait": gait, "components.robot.terrain": terrain,
-                                  "experiment.stop": 20.0, "logging.enabled": False}
-    if held:
-        fixed = {"easy_gait": gait, "climb_gait": gait, "slow_gait": gait}
-        changes |= {"components.supervisor": {"fmu": "supervisor", "parameters": fixed},
-                    "connections": [{"from": str(c.source), "to": str(c.target)} for c in base.connections]
-                    + HOLD_LINKS}
-    return scenario_variant(base, changes, name=f"{GAITS[gait].name}_{terrain}_{'held' if held else 'open'}")
+    """20 s of one gait on one terrain preset (the gait-terrain reference runs), heading held or open loop."""
+    from bench.reference_results import gait_terrain_scenario
+
+    open_loop = gait_terrain_scenario(gait, terrain, 20.0)
+    if not held:
+        return open_loop
+    fixed = {"easy_gait": gait, "climb_gait": gait, "slow_gait": gait}
+    links = [{"from": str(c.source), "to": str(c.target)} for c in open_loop.connections] + HOLD_LINKS
+    return scenario_variant(open_loop, {"components.supervisor": {"fmu": "supervisor", "parameters": fixed},
+                                        "connections": links}, name=f"{open_loop.name}_held")
 
 
 def straight_line() -> dict[str, dict[str, dict[str, float]]]:

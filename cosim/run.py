@@ -147,11 +147,9 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
                 except MasterError as error:
                     if not _controller_takes(controller, master, error):
                         raise
-                    ended = [*master.events, MasterEvent(master.time_s, "error", error.component, str(error))]
-                    master.events.clear()
-                    events += ended
-                    if writer:
-                        writer.events(ended)
+                    last = MasterEvent(master.time_s, "error", error.component, str(error))
+                    events += [*master.events, last]
+                    _flush_events(writer, master, last)
                     _logged_end(master, sampler, metrics, writer)
                     break
             wall = time.perf_counter() - started

@@ -436,9 +436,9 @@ def scenario_variant(base: Scenario, changes: Mapping[str, Any], name: str | Non
     if name is not None:
         data["name"] = name
     described = ", ".join(f"{k} = {'(removed)' if v is REMOVE else _short(v)}" for k, v in changes.items())
-    header = f"# variant of {base.path}" + (f": {described}" if described else "") + "\n"
+    header = (f"# variant of {base.path}" + (f": {described}" if described else "")).replace("\n", " ")
     try:
-        text = header.replace("\n", " ").rstrip() + "\n" + tomli_w.dumps(data)
+        text = header + "\n" + tomli_w.dumps(data)
     except (TypeError, ValueError) as error:
         raise ScenarioError(str(base.path), "", f"the variant cannot be written as TOML ({error})") from None
     return parse_scenario(text, str(base.path))

@@ -9,11 +9,15 @@ import argparse
 import json
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rich.table import Table
 
 from components.errors import HexapodError, ScenarioError
 from hexapod_cli.output import check_learning_section, console, error_console, metrics_table, writable, write_json
+
+if TYPE_CHECKING:
+    from learning.checkpoint import Checkpoint
 
 
 def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[argparse.Namespace], int]]:
@@ -77,6 +81,7 @@ def command_train(args: argparse.Namespace) -> int:
         raise HexapodError(f"--workers must be 1 to 256, got {args.workers}")
     if args.json:
         writable(args.json, "the JSON summary")
+    resume = None
     if args.resume is None:
         with console.status(f"loading {args.scenario} (building FMUs if needed) ..."):
             system = load_system(args.scenario)
@@ -88,7 +93,7 @@ def command_train(args: argparse.Namespace) -> int:
         scenario, name = system.scenario, system.scenario.name
     else:
         scenario, name = None, args.resume.parent.name     # the checkpoint's own scenario and workers
-        _note_resume(args)
+        resume = _resume(args)
     out = args.out or Path("runs") / name
     columns = (TextColumn("[bold]episodes"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[last]}"),
                TimeRemainingColumn())
@@ -100,7 +105,7 @@ def command_train(args: argparse.Namespace) -> int:
                     + (f", ended by {record['termination']}" if record.get("termination") else ""))
             bar.update(task, total=target, completed=record["episode"], last=last)
 
-        result = train(scenario, args.episodes, args.workers, out, args.resume, progress=show,
+        result = train(scenario, args.episodes, args.workers, out, resume, progress=show,
                        backend=args.backend, address=args.address)
     state = "interrupted (Ctrl-C): checkpoint" if result.interrupted else "done:"
     console.print(f"{state} {result.final_checkpoint}; training log {out / 'training.mcap'}; "
@@ -113,8 +118,9 @@ def command_train(args: argparse.Namespace) -> int:
     return 130 if result.interrupted else 0
 
 
-def _note_resume(args: argparse.Namespace) -> None:
-    """Resuming continues the checkpoint's own training: say so when the command line names something else."""
+def _resume(args: argparse.Namespace) -> Checkpoint:
+    """The checkpoint to continue (read once): its own training goes on; say so when the command line names
+    another scenario or worker count."""
     from learning.checkpoint import Checkpoint
 
     checkpoint = Checkpoint.load(args.resume)
@@ -125,6 +131,7 @@ def _note_resume(args: argparse.Namespace) -> None:
     if args.workers is not None and args.workers != checkpoint.workers:
         error_console.print(f"[yellow]note:[/] resuming {args.resume}: its {checkpoint.workers} worker(s) go on "
                             f"(--workers {args.workers} applies to a new training)")
+    return checkpoint
 
 
 def command_evaluate(args: argparse.Namespace) -> int:

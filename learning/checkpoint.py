@@ -67,10 +67,11 @@ class Checkpoint:
         if not isinstance(payload, dict) or payload.get("version") != CHECKPOINT_VERSION:
             raise CheckpointError(str(path), f"not a hexapod training checkpoint (version {CHECKPOINT_VERSION})")
         missing = [key for key in PAYLOAD_KEYS if key not in payload]
-        if not missing and isinstance(payload["meta"], dict):
-            missing = [f"meta.{key}" for key in META_KEYS if not isinstance(payload["meta"].get(key), str)]
-        elif not missing:
-            missing = ["meta"]
+        meta = payload.get("meta")
+        if isinstance(meta, dict):
+            missing += [f"meta.{key}" for key in META_KEYS if not isinstance(meta.get(key), str)]
+        elif "meta" not in missing:
+            missing.append("meta")          # there, but not a table
         if missing:
             raise CheckpointError(str(path), f"a checkpoint without {', '.join(missing)}")
         return cls(**{key: payload[key] for key in PAYLOAD_KEYS[1:]})

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 from pathlib import Path
 
+from components import doc_blocks
 from learning.config import PAPER_ACTIONS, LearningConfig
 
 DOCUMENT = Path(__file__).resolve().parents[1] / "docs" / "scenarios.md"
@@ -99,20 +99,12 @@ def keys_table() -> str:
     return "\n".join(lines)
 
 
-def _block() -> re.Pattern[str]:
-    return re.compile(rf"(<!-- generated:{MARKER} -->\n)(.*?)(\n?<!-- /generated:{MARKER} -->)", re.S)
-
-
 def documented_table() -> str | None:
-    found = _block().search(DOCUMENT.read_text())
-    return found.group(2) if found else None
+    return doc_blocks.block(DOCUMENT, "generated", MARKER)
 
 
 def main() -> int:
-    text = DOCUMENT.read_text()
-    if not _block().search(text):
-        raise SystemExit(f"{DOCUMENT}: no <!-- generated:{MARKER} --> block")
-    DOCUMENT.write_text(_block().sub(lambda m: m.group(1) + keys_table() + "\n" + m.group(3).lstrip("\n"), text))
+    DOCUMENT.write_text(doc_blocks.replace(DOCUMENT.read_text(), "generated", MARKER, keys_table()))
     print(f"table written: {DOCUMENT}")
     return 0
 

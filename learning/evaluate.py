@@ -62,18 +62,22 @@ class GreedyEvaluator:
 
 class PolicyController:
     """`run_scenario`'s controller: at every action period's boundary, the env's observation and the actor's
-    action, applied through the same `ActionPeriods` as the env; a safety event or a failed step ends the run."""
+    action, applied through the same `ActionPeriods` as the env; a safety event or a failed step ends the run.
+    Its periods are set up at the first call, when the run's master exists."""
 
-    def __init__(self, master: Master, learner: Ddpg, config: LearningConfig) -> None:
+    def __init__(self, learner: Ddpg, config: LearningConfig) -> None:
         self.learner, self.config = learner, config
-        self.periods = ActionPeriods(master, config)
-        self.last_action = self.periods.initial_action()
+        self.periods: ActionPeriods | None = None
+        self.last_action: np.ndarray | None = None
         self.start: Reading | None = None
         self.actions: list[np.ndarray] = []
         self.termination = ""
 
     def __call__(self, master: Master) -> bool:
         """At each communication point; True stops the run (a Table 7 event)."""
+        if self.periods is None:
+            self.periods = ActionPeriods(master, self.config)
+            self.last_action = self.periods.initial_action()
         if master.step_index % self.periods.steps_per_action:
             return False
         reading, event = self.periods.end()
@@ -94,8 +98,9 @@ class PolicyController:
         return True
 
     def mean_action(self) -> dict[str, float]:
-        return mean_action_values(self.config, self.actions) if self.actions else action_values(self.config,
-                                                                                               self.last_action)
+        if self.actions:
+            return mean_action_values(self.config, self.actions)
+        return action_values(self.config, self.last_action) if self.last_action is not None else {}
 
 
 def evaluate_checkpoint(checkpoint_path: Path, scenario_path: Path | None = None, log_path: Path | None = None,
@@ -114,21 +119,7 @@ def evaluate_checkpoint(checkpoint_path: Path, scenario_path: Path | None = None
         raise ScenarioError(str(scenario.path), "learning.actions",
                             "its actions or observation differ from those the policy was trained with "
                             f"({', '.join(f'{a.input} [{a.low:g}, {a.high:g}]' for a in trained.actions)})")
-    learner = checkpoint.actor(len(config.actions), trained.ddpg)
-    holder: dict[str, PolicyController] = {}
-
-    class Controller:
-        """Makes the policy controller on the first call, when the run's master exists."""
-
-        def __call__(self, master: Master) -> bool:
-            if "policy" not in holder:
-                holder["policy"] = PolicyController(master, learner, config)
-            return holder["policy"](master)
-
-        def step_failed(self, master: Master, error: MasterError) -> bool:
-            return "policy" in holder and holder["policy"].step_failed(master, error)
-
+    policy = PolicyController(checkpoint.actor(len(config.actions), trained.ddpg), config)
     stop = config.episode_steps * config.action_period_s + system.scenario.experiment.start_s
-    result = run_scenario(system, stop, log_path, log, progress=progress, controller=Controller())
-    policy = holder.get("policy")
-    return system, result, policy.mean_action() if policy else {}, policy.termination if policy else ""
+    result = run_scenario(system, stop, log_path, log, progress=progress, controller=policy)
+    return system, result, policy.mean_action(), policy.termination

@@ -9,7 +9,7 @@ from cosim.master import Master
 from cosim.run import run_scenario
 from cosim.scenario import Scenario
 from cosim.system import System, resolve
-from learning.env import instance_of_kind
+from learning.period import instance_of_kind
 
 #: Set in each local worker process by `init_worker`.
 _WORKER_SYSTEM: System | None = None

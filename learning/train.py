@@ -188,18 +188,18 @@ class _StopFlag:
 
 
 def train(scenario: Scenario | None, episodes: int | None = None, workers: int | None = None,
-          out_dir: Path = Path("runs/train"), resume: Path | None = None,
+          out_dir: Path = Path("runs/train"), resume: Path | Checkpoint | None = None,
           progress: Callable[[dict, int], None] | None = None,
           rollouts_factory: Callable[[list[Callable[[], Any]]], Rollouts] | None = None,
           backend: str = "local", address: str | None = None) -> TrainResult:
     """Train on a parsed scenario until `episodes` episodes are done (default: its [learning] episodes); the
-    training log, checkpoints and final.pt go to `out_dir`. With `resume`, the checkpoint's own scenario and
-    worker count are used (`scenario` may be None). `backend` "ray" puts the rollout workers on Ray actors
-    (learning/ray_backend.py; `address` joins an existing cluster)."""
+    training log, checkpoints and final.pt go to `out_dir`. With `resume` (a checkpoint or its file), the
+    checkpoint's own scenario and worker count are used (`scenario` may be None). `backend` "ray" puts the
+    rollout workers on Ray actors (learning/ray_backend.py; `address` joins an existing cluster)."""
     from cosim.system import resolve
     from learning.evaluate import GreedyEvaluator
 
-    checkpoint = Checkpoint.load(resume) if resume else None
+    checkpoint = Checkpoint.load(resume) if isinstance(resume, Path) else resume
     if checkpoint is not None:
         scenario = checkpoint.scenario()
     if scenario is None:

@@ -81,13 +81,9 @@ class BuildResult:
     rebuilt: bool
 
 
+@functools.cache
 def compiler_version(compiler: str) -> str:
     """`compiler --version`'s output (cached), or BuildError."""
-    return _compiler_version(compiler)
-
-
-@functools.cache
-def _compiler_version(compiler: str) -> str:
     try:
         return subprocess.run([compiler, "--version"], capture_output=True, text=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError) as error:
@@ -112,7 +108,7 @@ def build_token(spec: ModelSpec, generated: Mapping[str, str], files: Mapping[st
     digest = hashlib.sha256()
     for part in (PACKAGING_VERSION, spec.identifier, spec.description, repr(spec.numbered_variables()),
                  repr(spec.experiment), repr(spec.fixed_internal_step_s), spec.compiler,
-                 _compiler_version(spec.compiler), _compiler_version(C_COMPILER), repr(C_FLAGS),
+                 compiler_version(spec.compiler), compiler_version(C_COMPILER), repr(C_FLAGS),
                  repr(spec.compile_flags), repr(spec.link_flags), repr(spec.scalar_interface)):
         digest.update(part.encode())
     for name in sorted(generated):

@@ -28,7 +28,7 @@ def _no_builds_or_processes(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(subprocess, "Popen", refuse("started a process (an FMU build starts the compiler)"))
     monkeypatch.setattr(os, "fork", refuse("forked a process"))
     monkeypatch.setattr(multiprocessing.util, "spawnv_passfds", refuse("spawned a process"))
-    build._compiler_version.cache_clear()          # a build asks again, and so reaches the refused Popen
+    build.compiler_version.cache_clear()          # a build asks again, and so reaches the refused Popen
 
 
 @pytest.fixture(scope="session")

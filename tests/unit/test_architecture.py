@@ -143,14 +143,14 @@ def test_a_filled_compiler_version_cache(monkeypatch):
     from components.fmi3 import build
 
     monkeypatch.setattr(subprocess, "run", lambda *a, **k: subprocess.CompletedProcess(a, 0, "cc 0.0\n", ""))
-    assert build._compiler_version("stand-in-cc") == "cc 0.0\n" and build._compiler_version.cache_info().currsize
+    assert build.compiler_version("stand-in-cc") == "cc 0.0\n" and build.compiler_version.cache_info().currsize
 
 
 def test_the_guard_empties_the_compiler_version_cache_before_each_test():
     """Else a build whose compiler version is cached would never start a process, and pass the guard."""
     from components.fmi3 import build
 
-    assert build._compiler_version.cache_info().currsize == 0
+    assert build.compiler_version.cache_info().currsize == 0
 
 
 def test_the_unit_tier_refuses_a_build_even_a_cached_one():
