@@ -42,6 +42,14 @@ class Figure:
         return self.ratio <= value if op == "<=" else self.ratio >= value
 
 
+def value_text(figure: dict) -> str:
+    """A reported figure's value with its unit, and its range over the pairs where it has one."""
+    text = f"{figure['ours']:.4g} {figure['unit']}"
+    if figure["spread"] is not None:
+        text += f" [{figure['spread'][0]:.3g} .. {figure['spread'][1]:.3g}]"
+    return text
+
+
 def interleaved(repeats: int, *measures: Callable[[], float]) -> list[list[float]]:
     """`repeats` rounds of every measure in turn; per measure the list of its results."""
     results: list[list[float]] = [[] for _ in measures]

@@ -10,24 +10,28 @@ from bench.figures import Figure, interleaved
 
 
 def robot_figures(repeats: int) -> list[Figure]:
-    """Robot FMU per sub-step vs bare C++ Pinocchio (ABA + contact, WORLD convention) and the Python reference."""
+    """Robot FMU per sub-step stepped from C (bench/fmu_driver.c) vs bare C++ Pinocchio (ABA + contact, WORLD
+    convention), both without Python; what Python adds per doStep; the Python reference step."""
     from bench import robot
 
     harness = robot.build_harness()
     references = robot.cpg_references(10.0, 0.01)
-    fmu, cpp = interleaved(repeats, lambda: robot.fmu_sub_step_us(references, 0.01),
-                           lambda: robot.cpp_baseline(harness, repeats=1)["aba_contact_us"])
+    from_c, from_python, cpp = interleaved(repeats, lambda: robot.fmu_sub_step_from_c_us(references, 0.01)[0],
+                                           lambda: robot.fmu_sub_step_us(references, 0.01),
+                                           lambda: robot.cpp_baseline(harness, repeats=1)["aba_contact_us"])
     python = robot.python_bindings()
     references_1ms = robot.cpg_references(2.0, 0.001)
     at_1ms = [robot.fmu_sub_step_us(references_1ms, 0.001) for _ in range(repeats)]
-    sub_step = statistics.median(fmu)
+    sub_step, python_sub_step = statistics.median(from_c), statistics.median(from_python)
     return [
-        Figure("robot FMU per 1 ms sub-step (10 ms exchange)", sub_step, statistics.median(cpp),
-               "bare C++ ABA + contact", "us", "ratio <= 1.5"),
+        Figure("robot FMU per 1 ms sub-step, stepped from C (fmi3SetFloat64 + fmi3DoStep per 10 ms)", sub_step,
+               statistics.median(cpp), "bare C++ ABA + contact", "us", "ratio <= 1.25"),
+        Figure("robot FMU per 1 ms sub-step, stepped from Python (FmuInstance.set + do_step_to per 10 ms)",
+               python_sub_step, sub_step, "the same stepped from C", "us"),
         Figure("robot FMU per 1 ms sub-step vs the Python reference", sub_step, python["reference_sub_step_us"],
                "Python reference step", "us"),
-        Figure("robot FMU per step at 1 ms exchange (an FMI set + doStep per physics step)",
-               statistics.median(at_1ms), sub_step, "one sub-step inside a 10 ms doStep", "us"),
+        Figure("robot FMU per step at 1 ms exchange from Python (an FMI set + doStep per physics step)",
+               statistics.median(at_1ms), python_sub_step, "one sub-step inside a 10 ms doStep from Python", "us"),
     ]
 
 

@@ -14,17 +14,21 @@ import hashlib
 import json
 import statistics
 import subprocess
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 
+import fmpy
 import numpy as np
 import pinocchio as pin
+from fmpy import extract
 from rich.console import Console
 from rich.table import Table
 
 from components.cpg import fmu as cpg_fmu
-from components.fmi3.importer import FmuInstance
+from components.fmi3.importer import FmuInstance, read_description, variable_refs
+from components.fmi3.raw import library_path
 from components.robot import fmu as robot_fmu
 from components.robot.reference import ReferenceRobot, RobotConfig, standing_joints_rad
 from components.robot.urdf import URDF_PATH
@@ -52,6 +56,39 @@ def build_harness() -> Path:
         print("compiling bench/robot_dynamics.cpp (about a minute) ...")
         subprocess.run([part.replace("{output}", str(output)) for part in command], check=True)
     return output
+
+
+def build_fmu_driver() -> Path:
+    """Compile fmu_driver.c (plain C, a second), cached by a hash of its source and command."""
+    source = HERE / "fmu_driver.c"
+    command = ["cc", "-O2", "-std=c11", "-D_POSIX_C_SOURCE=200809L", str(source), "-o", "{output}", "-ldl"]
+    digest = hashlib.sha256(repr(command).encode() + source.read_bytes()).hexdigest()[:16]
+    output = BUILD_DIR / f"fmu_driver-{digest}"
+    if not output.exists():
+        BUILD_DIR.mkdir(exist_ok=True)
+        subprocess.run([part.replace("{output}", str(output)) for part in command], check=True)
+    return output
+
+
+def fmu_sub_step_from_c_us(references: np.ndarray, step_s: float, repeats: int = 1) -> list[float]:
+    """Microseconds per physics sub-step of the robot FMU stepped from C (bench/fmu_driver.c: one fmi3SetFloat64
+    of q_ref and one fmi3DoStep per communication step, no Python in the loop), replaying `references` (n, 18) at
+    `step_s`; one figure per repeat (each a fresh instance)."""
+    fmu_path = robot_fmu.build().path
+    description = read_description(fmu_path)
+    vr = variable_refs(description)["q_ref"].value_reference
+    with tempfile.TemporaryDirectory(prefix="fmu-driver-") as unpacked:
+        extract(str(fmu_path), unpacked)
+        library = library_path(unpacked, description.coSimulation.modelIdentifier, fmpy.platform_tuple)
+        rows = "\n".join(" ".join(repr(float(x)) for x in row) for row in references)
+        run = subprocess.run([str(build_fmu_driver()), str(library), str(Path(unpacked, "resources")) + "/",
+                              description.instantiationToken, str(vr), repr(step_s), str(repeats)],
+                             input=f"{len(references)} {references.shape[1]}\n{rows}\n", capture_output=True,
+                             text=True, check=False)
+    if run.returncode != 0:
+        raise RuntimeError(f"bench/fmu_driver.c failed: {run.stderr.strip()}")
+    sub_steps_per_do_step = step_s / RobotConfig().sub_step_s
+    return [us / sub_steps_per_do_step for us in json.loads(run.stdout)["us_per_do_step"]]
 
 
 def cpp_baseline(harness: Path, iterations: int = 20000, repeats: int = REPEATS) -> dict[str, float]:
@@ -108,7 +145,8 @@ def fmu_sub_step_us(references: np.ndarray, step_s: float) -> float:
 
 
 def fmu_figures(duration_s: float = 10.0) -> dict[str, float]:
-    """Robot FMU alone (walking references replayed) at 10 ms and 1 ms communication steps."""
+    """Robot FMU alone (walking references replayed) at 10 ms and 1 ms communication steps, from Python and
+    from C."""
     figures = {}
     for step_s in (0.01, 0.001):
         references = cpg_references(duration_s, step_s)
@@ -116,6 +154,8 @@ def fmu_figures(duration_s: float = 10.0) -> dict[str, float]:
                                                                                                    step_s))
         figures[f"fmu_sub_step_us_at_{step_s * 1e3:g}ms_exchange"] = sub_step
         figures[f"fmu_real_time_factor_at_{step_s * 1e3:g}ms_exchange"] = RobotConfig().sub_step_s / (sub_step * 1e-6)
+        figures[f"fmu_sub_step_us_from_c_at_{step_s * 1e3:g}ms_exchange"] = statistics.median(
+            fmu_sub_step_from_c_us(references, step_s, REPEATS))
     return figures
 
 

@@ -17,6 +17,7 @@ import argparse
 import datetime
 import importlib
 import json
+import os
 import platform
 import sys
 from collections.abc import Callable
@@ -27,7 +28,7 @@ from types import ModuleType
 from rich.console import Console
 from rich.table import Table
 
-from bench.figures import Figure
+from bench.figures import Figure, value_text
 
 
 @dataclass(frozen=True)
@@ -101,6 +102,7 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None,
     chosen = [g for g in GROUPS if (g.name in only if only else g.in_quick or not quick)]
     figures: list[Figure] = []
     extra: dict[str, float] = {}
+    load_before = os.getloadavg()[0]         # what else ran: the 1-minute load average around the run
     for group in chosen:
         if progress:
             progress(group.name)
@@ -110,22 +112,14 @@ def run_all(quick: bool = False, progress: Callable[[str], None] | None = None,
             extra.update(more)
         figures.extend(result)
     return {"date": datetime.date.today().isoformat(), "machine": f"{platform.machine()}, {_cpus()} cores",
+            "cpus": _cpus(), "load_average": {"before": load_before, "after": os.getloadavg()[0]},
             "python": platform.python_version(), "quick": quick, "groups": [g.name for g in chosen],
             "figures": [{**asdict(f), "ratio": f.ratio, "met": f.met, "below_noise": f.below_noise}
                         for f in figures], **extra}
 
 
 def _cpus() -> int:
-    import os
-
     return os.cpu_count() or 0
-
-
-def _value(f: dict) -> str:
-    text = f"{f['ours']:.4g} {f['unit']}"
-    if f["spread"] is not None:
-        text += f" [{f['spread'][0]:.3g} .. {f['spread'][1]:.3g}]"
-    return text
 
 
 def print_report(report: dict, console: Console) -> None:
@@ -134,7 +128,7 @@ def print_report(report: dict, console: Console) -> None:
         table.add_column(column)
     for f in report["figures"]:
         met = "below noise" if f["below_noise"] else {True: "[green]yes[/]", False: "[red]no[/]", None: ""}[f["met"]]
-        table.add_row(f["name"], _value(f), f"{f['baseline']:.4g} ({f['baseline_name']})", f"{f['ratio']:.3g}",
+        table.add_row(f["name"], value_text(f), f"{f['baseline']:.4g} ({f['baseline_name']})", f"{f['ratio']:.3g}",
                       f["target"], met)
     console.print(table)
 

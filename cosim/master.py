@@ -22,6 +22,7 @@ from fmpy.fmi3 import fmi3Discard
 
 from components.errors import FmuCallError, HexapodError, InstabilityError, MasterError, ScenarioError
 from components.fmi3.importer import FmuInstance
+from components.fmi3.raw import PreparedCall
 from cosim.scenario import ALGORITHMS, Connection
 from cosim.system import System
 
@@ -68,11 +69,17 @@ class _Input:
         self.target, self.variable = target, variable
         self.buffer = np.atleast_1d(np.asarray(target.get(variable), dtype=float)).copy()
         self.feeds: list[tuple[FmuInstance, str, int | None, int | None]] = []
+        self._direct: tuple[FmuInstance, PreparedCall, PreparedCall] | None = None
 
     def transfer(self) -> None:
-        if len(self.feeds) == 1 and self.feeds[0][2] is None and self.feeds[0][3] is None:
+        if self._direct is None and len(self.feeds) == 1 and self.feeds[0][2] is None and self.feeds[0][3] is None:
             source, variable, _, _ = self.feeds[0]          # whole variable to whole variable: no copies
-            self.target.set_buffer(self.variable, source.get_buffer(variable))
+            get, values = source.getter(variable)
+            self._direct = (source, get, self.target.setter(self.variable, values))
+        if self._direct is not None:
+            source, get, set_target = self._direct
+            source.call(get)
+            self.target.call(set_target)
             return
         for source, variable, source_index, target_index in self.feeds:
             value = source.get(variable)

@@ -7,9 +7,11 @@ state snapshots) the raw adapter in `raw.py`. Array variables come and go as num
 
 from __future__ import annotations
 
+import math
 import shutil
 import tempfile
 import zipfile
+import ctypes
 from ctypes import byref
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,7 +25,7 @@ from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3FMUState, fmi3Val
 from fmpy.model_description import ModelDescription
 
 from components.errors import FmuCallError, HexapodError, ImporterError, UnknownVariableError
-from components.fmi3.raw import VALUE_TYPES, RawFunctions, library_path
+from components.fmi3.raw import VALUE_TYPES, PreparedCall, RawFunctions, library_path
 
 #: The FMI versions this importer instantiates.
 SUPPORTED_FMI_VERSION = "3.0"
@@ -48,7 +50,7 @@ class VariableRef:
     @property
     def count(self) -> int:
         """Number of scalar elements."""
-        return int(np.prod(self.shape)) if self.shape else 1
+        return math.prod(self.shape)       # 1 for a scalar; not np.prod, which costs microseconds per call
 
     @property
     def is_array(self) -> bool:
@@ -139,9 +141,11 @@ class FmuInstance:
             detail = [*self.messages, str(error)] if not self.messages else list(self.messages)
             raise FmuCallError(self.name, "fmi3InstantiateCoSimulation", 3, None, detail) from None
         self.time_s = 0.0
-        self._buffers: dict[str, tuple[object, object, int, str]] = {}
+        self._buffers: dict[str, _Buffer] = {}
         self._snapshot = fmi3FMUState()
         self._snapshot_time_s = 0.0
+        self._take_snapshot = self._raw.get_state_call(self._snapshot)
+        self._restore_snapshot = self._raw.set_state_call(self._snapshot)
         self._step_out = (fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
         self._step_refs = tuple(byref(x) for x in self._step_out)
 
@@ -155,6 +159,13 @@ class FmuInstance:
         """Raise FmuCallError for Discard, Error, Fatal (the raw calls return the status)."""
         if status > 1:
             raise FmuCallError(self.name, function, status, self.time_s, list(self.messages))
+
+    def call(self, prepared: PreparedCall) -> None:
+        """Make a prepared raw call (get, set, state) of this instance; FmuCallError unless OK or Warning."""
+        self.messages.clear()
+        status = prepared()
+        if status > 1:
+            raise FmuCallError(self.name, prepared.name, status, self.time_s, list(self.messages))
 
     def _call(self, function: str, thunk):  # noqa: ANN001, ANN202 - small internal helper
         self.messages.clear()
@@ -234,14 +245,16 @@ class FmuInstance:
 
     # ------------------------------------------------------------------ values
 
-    def _buffer(self, name: str) -> tuple[object, object, int, str]:
-        """ctypes value-reference and value arrays for one variable, made once and reused."""
+    def _buffer(self, name: str) -> _Buffer:
+        """ctypes value-reference and value arrays for one variable and its prepared get and set, made once."""
         if name not in self._buffers:
             ref = self.ref(name)
             if ref.type not in VALUE_TYPES:
                 raise ImporterError(f"{self.name}.{name}: variables of type {ref.type} are not supported")
             vrs = (fmi3ValueReference * 1)(ref.value_reference)
-            self._buffers[name] = (vrs, (VALUE_TYPES[ref.type] * ref.count)(), ref.count, ref.type)
+            values = (VALUE_TYPES[ref.type] * ref.count)()
+            self._buffers[name] = _Buffer(vrs, values, ref.type, self._raw.values_call("Get", ref.type, vrs, values),
+                                          self._raw.values_call("Set", ref.type, vrs, values))
         return self._buffers[name]
 
     def get(self, name: str) -> np.ndarray | float | int | bool:
@@ -258,34 +271,46 @@ class FmuInstance:
         flat = np.atleast_1d(np.asarray(value)).ravel()
         if flat.size != ref.count:
             raise HexapodError(f"{self.name}.{name} holds {ref.count} values, got {flat.size}")
-        _, values, _, type_name = self._buffer(name)
-        if type_name == "Float64":
-            np.ctypeslib.as_array(values)[:] = flat
+        buffer = self._buffer(name)
+        if buffer.type_name == "Float64":
+            np.ctypeslib.as_array(buffer.values)[:] = flat
         else:
             for i, item in enumerate(flat):
-                values[i] = bool(item) if type_name == "Boolean" else int(item)
-        self.set_buffer(name, values)
+                buffer.values[i] = bool(item) if buffer.type_name == "Boolean" else int(item)
+        self.call(buffer.set)
 
-    def get_buffer(self, name: str) -> object:
+    def get_buffer(self, name: str) -> ctypes.Array:
         """Read one variable into its ctypes buffer and return that buffer (no copy; reused next call)."""
-        vrs, values, total, type_name = self._buffer(name)
-        self.messages.clear()
-        self._check(f"fmi3Get{type_name}", self._raw.get(type_name, vrs, 1, values, total))
-        return values
+        buffer = self._buffer(name)
+        self.call(buffer.get)
+        return buffer.values
 
-    def set_buffer(self, name: str, values: object) -> None:
+    def getter(self, name: str) -> tuple[PreparedCall, ctypes.Array]:
+        """A prepared get of variable `name` into its reused ctypes buffer, and that buffer (`call` it)."""
+        buffer = self._buffer(name)
+        return buffer.get, buffer.values
+
+    def set_buffer(self, name: str, values: ctypes.Array) -> None:
         """Set one variable from a ctypes buffer of its type and size (e.g. another FMU's get_buffer)."""
-        vrs, _, total, type_name = self._buffer(name)
-        self.messages.clear()
-        self._check(f"fmi3Set{type_name}", self._raw.set(type_name, vrs, 1, values, total))
+        self.call(self.setter(name, values))
+
+    def setter(self, name: str, values: ctypes.Array) -> PreparedCall:
+        """A prepared set of variable `name` from `values`, a ctypes array of its type and size read at each call
+        (another FMU's get_buffer, for a connection): `call(setter)` sets it without converting anything."""
+        buffer = self._buffer(name)
+        if values is buffer.values:
+            return buffer.set
+        if len(values) != len(buffer.values):
+            raise HexapodError(f"{self.name}.{name} holds {len(buffer.values)} values, got a buffer of {len(values)}")
+        return self._raw.values_call("Set", buffer.type_name, buffer.vrs, values)
 
     def reader(self, names: list[str]) -> VariableReader:
         """A reader of all `names` with one get call per variable type (fast, for logging and recording)."""
         return VariableReader(self, names)
 
-    def read_batch(self, type_name: str, vrs: object, n_vrs: int, values: object, n_values: int) -> None:
-        """One fmi3Get<type> call for several variables into a caller-owned buffer (VariableReader's)."""
-        self._check(f"fmi3Get{type_name}", self._raw.get(type_name, vrs, n_vrs, values, n_values))
+    def batch_getter(self, type_name: str, vrs: ctypes.Array, values: ctypes.Array) -> PreparedCall:
+        """One prepared fmi3Get<type> of several variables into a caller-owned buffer (VariableReader's)."""
+        return self._raw.values_call("Get", type_name, vrs, values)
 
     # ------------------------------------------------------------------ FMU state
 
@@ -307,17 +332,26 @@ class FmuInstance:
 
     def snapshot(self) -> None:
         """Keep the current FMU state inside the FMU (memory reused between calls), for `rollback`."""
-        self.messages.clear()
-        self._check("fmi3GetFMUState", self._raw.get_state(self._snapshot))
+        self.call(self._take_snapshot)
         self._snapshot_time_s = self.time_s
 
     def rollback(self) -> None:
         """Return to the last `snapshot`."""
         if not self._snapshot:
             raise HexapodError(f"{self.name}: rollback without a snapshot")
-        self.messages.clear()
-        self._check("fmi3SetFMUState", self._raw.set_state(self._snapshot))
+        self.call(self._restore_snapshot)
         self.time_s = self._snapshot_time_s
+
+
+@dataclass(frozen=True)
+class _Buffer:
+    """One variable's ctypes arrays and its prepared get (into `values`) and set (from `values`)."""
+
+    vrs: ctypes.Array
+    values: ctypes.Array
+    type_name: str
+    get: PreparedCall
+    set: PreparedCall
 
 
 class VariableReader:
@@ -332,7 +366,7 @@ class VariableReader:
         groups: dict[str, list[str]] = {}
         for name in self.names:
             groups.setdefault(instance.ref(name).type, []).append(name)
-        self._plans: list[tuple[str, object, int, object, int]] = []
+        self._calls: list[PreparedCall] = []
         self.blocks: list[np.ndarray] = []
         self.views: dict[str, np.ndarray] = {}
         #: name -> (block index, start, stop)
@@ -346,7 +380,7 @@ class VariableReader:
             total = sum(r.count for r in refs)
             values = (VALUE_TYPES[type_name] * total)()
             view = np.ctypeslib.as_array(values)
-            self._plans.append((type_name, vrs, len(refs), values, total))
+            self._calls.append(instance.batch_getter(type_name, vrs, values))
             self.blocks.append(view)
             start = 0
             for name, ref in zip(members, refs, strict=True):
@@ -355,7 +389,6 @@ class VariableReader:
                 start += ref.count
 
     def read(self) -> None:
-        instance = self.instance
-        instance.messages.clear()
-        for plan in self._plans:
-            instance.read_batch(*plan)
+        call = self.instance.call
+        for prepared in self._calls:
+            call(prepared)

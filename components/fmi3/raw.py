@@ -8,16 +8,15 @@ What this adapter takes from fmpy is public: the library path that fmpy loads (t
 `binaries/<platform>/<modelIdentifier>.so` of the unpacked FMU) and `FMU3Slave.component`, the
 instance pointer returned by fmi3InstantiateCoSimulation. It opens the library itself (dlopen gives
 the same handle, so these are the very functions fmpy instantiated with) and declares its own
-prototypes from the FMI 3.0 headers, so it does not depend on how fmpy stores its function
-pointers. `RawFunctions.load` checks at load time that every function exists and that the instance
+calls from the FMI 3.0 headers' types (`PreparedCall`), so it does not depend on how fmpy stores its
+function pointers. `RawFunctions.load` checks at load time that every function exists and that the instance
 pointer is there, and raises ImporterError naming what is missing.
 """
 
 from __future__ import annotations
 
 import ctypes
-from ctypes import POINTER, c_double, c_int, c_size_t, c_void_p
-from dataclasses import dataclass
+from ctypes import c_double, c_int, c_size_t, c_void_p
 from pathlib import Path
 
 from fmpy.fmi3 import fmi3Boolean, fmi3Float64, fmi3Int32, fmi3ValueReference
@@ -27,18 +26,9 @@ from components.errors import ImporterError
 #: FMI type name -> ctypes value type of its getter and setter.
 VALUE_TYPES: dict[str, type] = {"Float64": fmi3Float64, "Int32": fmi3Int32, "Boolean": fmi3Boolean}
 
-_VR_ARRAY = POINTER(fmi3ValueReference)
-#: name -> argument types (fmi3Functions.h); every function returns fmi3Status (int).
-_PROTOTYPES: dict[str, tuple[type, ...]] = {
-    "fmi3DoStep": (c_void_p, c_double, c_double, fmi3Boolean, POINTER(fmi3Boolean), POINTER(fmi3Boolean),
-                   POINTER(fmi3Boolean), POINTER(fmi3Float64)),
-    "fmi3GetFMUState": (c_void_p, POINTER(c_void_p)),
-    "fmi3SetFMUState": (c_void_p, c_void_p),
-    **{f"fmi3Get{name}": (c_void_p, _VR_ARRAY, c_size_t, POINTER(value), c_size_t)
-       for name, value in VALUE_TYPES.items()},
-    **{f"fmi3Set{name}": (c_void_p, _VR_ARRAY, c_size_t, POINTER(value), c_size_t)
-       for name, value in VALUE_TYPES.items()},
-}
+#: The functions this adapter calls; every one returns fmi3Status (int).
+FUNCTIONS = ("fmi3DoStep", "fmi3GetFMUState", "fmi3SetFMUState",
+             *(f"fmi3{direction}{name}" for direction in ("Get", "Set") for name in VALUE_TYPES))
 
 
 def library_path(unzip_directory: Path | str, model_identifier: str, platform: str) -> Path:
@@ -46,12 +36,30 @@ def library_path(unzip_directory: Path | str, model_identifier: str, platform: s
     return Path(unzip_directory) / "binaries" / platform / f"{model_identifier}.so"
 
 
-@dataclass(frozen=True)
+class PreparedCall:
+    """One FMI call with every argument a ctypes object made once: calling it converts nothing.
+
+    ctypes' conversion of declared argument types costs more than a short FMI call itself (a few microseconds
+    per call here, tens of calls per communication step), so the hot calls are prepared: the functions carry no
+    `argtypes`, and only this module builds their arguments, each of its C type (fmi3Functions.h):
+    `c_void_p` instance, value-reference and value arrays, `c_size_t` counts, `c_double` times."""
+
+    __slots__ = ("arguments", "function", "name")
+
+    def __init__(self, name: str, function: ctypes._CFuncPtr, arguments: tuple) -> None:
+        self.name, self.function, self.arguments = name, function, arguments
+
+    def __call__(self) -> int:
+        return self.function(*self.arguments)
+
+
 class RawFunctions:
     """Direct calls into one FMU instance. Every call returns the FMI status (0 OK ... 4 Fatal)."""
 
-    instance: c_void_p
-    functions: dict[str, ctypes._CFuncPtr]
+    def __init__(self, instance: c_void_p, functions: dict[str, ctypes._CFuncPtr]) -> None:
+        self.instance, self.functions = instance, functions
+        self._time_s, self._step_s = c_double(), c_double()
+        self._no_set_state_prior = {True: fmi3Boolean(True), False: fmi3Boolean(False)}
 
     @classmethod
     def load(cls, library: Path, instance: object) -> RawFunctions:
@@ -63,31 +71,37 @@ class RawFunctions:
                                 f"pointer (has fmpy {_fmpy_version()} changed how it keeps it?)")
         dll = ctypes.CDLL(str(library))
         functions = {}
-        for name, argtypes in _PROTOTYPES.items():
+        for name in FUNCTIONS:
             try:
-                function = getattr(dll, name)
+                function = dll[name]        # a function object of our own: fmpy's keep their argtypes
             except AttributeError:
                 raise ImporterError(f"raw FMI calls: {library.name} does not export {name}") from None
-            function.argtypes, function.restype = argtypes, c_int
+            function.restype = c_int
             functions[name] = function
         return cls(c_void_p(instance) if isinstance(instance, int) else instance, functions)
 
+    def values_call(self, direction: str, type_name: str, vrs: ctypes.Array, values: ctypes.Array) -> PreparedCall:
+        """fmi3Get<type> or fmi3Set<type> (`direction` "Get" or "Set") of `vrs` into or from `values`, whose
+        length is the number of values (the arrays must be of fmi3ValueReference and of the type's values)."""
+        if vrs._type_ is not fmi3ValueReference or values._type_ is not VALUE_TYPES[type_name]:
+            raise TypeError(f"fmi3{direction}{type_name}: arrays of {vrs._type_.__name__} and "
+                            f"{values._type_.__name__}, not of fmi3ValueReference and {type_name}")
+        name = f"fmi3{direction}{type_name}"
+        return PreparedCall(name, self.functions[name], (self.instance, vrs, c_size_t(len(vrs)), values,
+                                                         c_size_t(len(values))))
+
     def do_step(self, time_s: float, step_s: float, no_set_state_prior: bool, out: tuple) -> int:
         """fmi3DoStep; `out` holds byref()s of (eventHandlingNeeded, terminate, earlyReturn, lastSuccessfulTime)."""
-        return self.functions["fmi3DoStep"](self.instance, time_s, step_s, no_set_state_prior, *out)
+        self._time_s.value, self._step_s.value = time_s, step_s
+        return self.functions["fmi3DoStep"](self.instance, self._time_s, self._step_s,
+                                            self._no_set_state_prior[bool(no_set_state_prior)], *out)
 
-    def get(self, type_name: str, vrs: ctypes.Array, n_vrs: int, values: ctypes.Array, n_values: int) -> int:
-        return self.functions[f"fmi3Get{type_name}"](self.instance, vrs, n_vrs, values, n_values)
-
-    def set(self, type_name: str, vrs: ctypes.Array, n_vrs: int, values: ctypes.Array, n_values: int) -> int:
-        return self.functions[f"fmi3Set{type_name}"](self.instance, vrs, n_vrs, values, n_values)
-
-    def get_state(self, state: c_void_p) -> int:
+    def get_state_call(self, state: c_void_p) -> PreparedCall:
         """fmi3GetFMUState into `state` (memory reused when `state` is already set)."""
-        return self.functions["fmi3GetFMUState"](self.instance, ctypes.byref(state))
+        return PreparedCall("fmi3GetFMUState", self.functions["fmi3GetFMUState"], (self.instance, ctypes.byref(state)))
 
-    def set_state(self, state: c_void_p) -> int:
-        return self.functions["fmi3SetFMUState"](self.instance, state)
+    def set_state_call(self, state: c_void_p) -> PreparedCall:
+        return PreparedCall("fmi3SetFMUState", self.functions["fmi3SetFMUState"], (self.instance, state))
 
 
 def _fmpy_version() -> str:

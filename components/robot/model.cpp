@@ -103,8 +103,8 @@ fmi3Status update_outputs(Instance *inst) {
     var.window_peak_tilt[1] = s.peak_tilt[1];
     var.window_peak_friction_ratio = s.peak_friction_ratio;
     var.window_fallen = s.fallen_in_window != 0 || var.fallen;
-    var.kinetic_energy = pinocchio::computeKineticEnergy(ctx.model, *ctx.data, q, v);
-    var.potential_energy = pinocchio::computePotentialEnergy(ctx.model, *ctx.data, q);
+    var.kinetic_energy = pinocchio::computeKineticEnergy(ctx.model, *ctx.data, q, v);   /* runs the kinematics */
+    var.potential_energy = pinocchio::computePotentialEnergy(ctx.model, *ctx.data);     /* from their placements */
     var.stored_energy = stored_energy(var, s, points);
     return fmi3OK;
 }

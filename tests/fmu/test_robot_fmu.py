@@ -120,6 +120,18 @@ def test_out_of_range_value_is_rejected(robot_fmu_path: Path):
         assert "normal_stiffness = -1 is below its minimum 0" in str(error.value)
 
 
+def test_a_bad_array_element_is_named_and_nothing_is_written(robot_fmu_path: Path):
+    with FmuInstance(robot_fmu_path) as robot:
+        robot.initialize()
+        before = robot.get("q_ref")
+        bad = before.copy()
+        bad[5] = float("nan")
+        with pytest.raises(FmuCallError) as error:
+            robot.set("q_ref", bad)
+        assert "q_ref[5] = nan is not finite" in str(error.value)
+        np.testing.assert_array_equal(robot.get("q_ref"), before)     # checked first, written only if all pass
+
+
 def test_deep_penetration_is_discarded_and_the_state_kept(robot_fmu_path: Path):
     with FmuInstance(robot_fmu_path) as robot:
         robot.initialize(0.0, {"max_penetration": 1e-5})

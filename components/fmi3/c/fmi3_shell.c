@@ -269,19 +269,28 @@ static bool may_set(const Instance *inst, const VariableInfo *v, const char **wh
     return false;
 }
 
+/* The label of element `element` of `v` for a message: "name" or "name[i]". */
+static const char *element_label(const VariableInfo *v, size_t element, char *label, size_t size) {
+    if (v->count > 1) snprintf(label, size, "%s[%zu]", v->name, element);
+    else snprintf(label, size, "%s", v->name);
+    return label;
+}
+
+/* Whether `value` may be set as element `element` of `v` (finite, within min and max); the label is only
+ * formatted for the message of a value that is refused (this runs for every element of every set). */
 static fmi3Status check_range(Instance *inst, const char *function, const VariableInfo *v, size_t element,
                               double value) {
     char label[160];
-    if (v->count > 1) snprintf(label, sizeof(label), "%s[%zu]", v->name, element);
-    else snprintf(label, sizeof(label), "%s", v->name);
     if (v->type == VAR_FLOAT64 && !isfinite(value)) {
-        return fail(inst, function, "%s = %g is not finite", label, value);
+        return fail(inst, function, "%s = %g is not finite", element_label(v, element, label, sizeof(label)), value);
     }
     if (v->has_min && value < v->min) {
-        return fail(inst, function, "%s = %g is below its minimum %g", label, value, v->min);
+        return fail(inst, function, "%s = %g is below its minimum %g", element_label(v, element, label, sizeof(label)),
+                    value, v->min);
     }
     if (v->has_max && value > v->max) {
-        return fail(inst, function, "%s = %g is above its maximum %g", label, value, v->max);
+        return fail(inst, function, "%s = %g is above its maximum %g", element_label(v, element, label, sizeof(label)),
+                    value, v->max);
     }
     return fmi3OK;
 }
