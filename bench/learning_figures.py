@@ -58,11 +58,14 @@ def training_figures(repeats: int, quick: bool) -> tuple[list[Figure], dict[str,
     # the shipped learn_* scenarios also run a greedy 200 s episode every 10th, in the learner (at 1 worker's rate)
     evaluation_steps = 1400 // 10 * 200
     projected_min = (paper_steps / two_rate + evaluation_steps / statistics.median(one)) / 60
+    from bench.learning_substep import shipped_sub_step_s
+
+    physics = f"{shipped_sub_step_s(variant) * 1e3:g} ms physics ({scenario.stem})"
     return [Figure("training: environment steps (1 s) per second, 2 workers", two_rate, statistics.median(one),
                    "the same with 1 worker", "steps/s", "ratio >= 1"),
             Figure("training: learner cost per update (batch 128, 64-64 networks)", update_ms,
                    1e3 / statistics.median(one), "one environment step of 1 worker (ms)", "ms"),
-            Figure("paper schedule (1400 x 200 steps, a greedy episode every 10th), 2 workers, 1 ms physics: "
+            Figure(f"paper schedule (1400 x 200 steps, a greedy episode every 10th), 2 workers, {physics}: "
                    "projected wall time", projected_min, 30.0, "target 30 min", "min", "ratio <= 1"),
             Figure("workers at which the learner becomes the bottleneck (projection: one update per step)",
                    1e3 / statistics.median(one) / update_ms, 1.0, "one worker", "workers")], \

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from components.robot.reference import RobotConfig
 from cosim.run import run_scenario
-from cosim.scenario import Scenario, load_scenario, scenario_variant
+from cosim.scenario import REMOVE, Scenario, load_scenario, scenario_variant
 from cosim.system import System, resolve
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
@@ -110,8 +110,18 @@ def study(paths: Iterable[Path], sub_steps_s: Iterable[float] = SUB_STEPS_S, sto
 
 
 def default_sub_step_s(scenario: Scenario) -> float:
-    """The robot's sub-step as the scenario sets it (its terrain or course preset, or an explicit parameter)."""
-    return float(resolve(scenario).of_kind("robot")[0].start_values.get("sub_step", RobotConfig().sub_step_s))
+    """The robot's converged default sub-step for the scenario: its terrain or course preset's. A learning
+    scenario may train coarser (its own `sub_step` parameter); that is judged on what the learner sees
+    (bench/learning_substep.py), not here."""
+    system = resolve(without_own_sub_step(scenario))
+    return float(system.of_kind("robot")[0].start_values.get("sub_step", RobotConfig().sub_step_s))
+
+
+def without_own_sub_step(scenario: Scenario) -> Scenario:
+    """The scenario at its terrain's converged default: its robots' own `sub_step` parameters removed."""
+    own = {f"components.{c.name}.parameters.sub_step": REMOVE for c in scenario.components
+           if c.fmu == "robot" and "sub_step" in c.parameters}
+    return scenario_variant(scenario, own) if own else scenario
 
 
 def worst_at_defaults(table: dict[str, dict]) -> tuple[float, str]:
