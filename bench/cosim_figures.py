@@ -72,8 +72,8 @@ def overhead_figures(repeats: int) -> list[Figure]:
     from cosim.run import run_scenario
 
     system = tripod_system()
-    steps = 200
-    with Master(system) as master:           # the first 2 s of the walk, as run_scenario steps them below
+    steps = 1000                             # 10 s: a measure of 0.2 s, long against the host's spells
+    with Master(system) as master:           # the first 10 s of the walk, as run_scenario steps them below
         start_state = master.save_state()
         replay = _replay_inputs(master, steps)
         cpg, robot = master.instances["cpg"], master.instances["robot"]
@@ -96,7 +96,7 @@ def overhead_figures(repeats: int) -> list[Figure]:
             return (time.perf_counter() - start) / steps
 
         def cosim_steps() -> float:          # the whole co-simulation as `hexapod run --no-log` steps it
-            return run_scenario(system, 2.0, log=False).wall_s / round(2.0 / master.step_s)
+            return run_scenario(system, steps * master.step_s, log=False).wall_s / steps
 
         whole, physics, cosim = interleaved(max(repeats, 5) * 2, master_steps, fmu_steps, cosim_steps)
     overhead = [(a - b) * 1e6 for a, b in zip(whole, physics, strict=True)]

@@ -23,6 +23,14 @@ def test_the_readme_table_is_the_committed_report():
         "README's bench table differs from bench/results/bench.json: run python -m bench.readme_table"
 
 
+def test_the_readme_substep_table_is_the_committed_study():
+    block = doc_blocks.block(readme_table.README, readme_table.KIND, readme_table.SUBSTEP_MARKER)
+    assert block is not None, "README.md has no learning sub-step block"
+    study = json.loads(readme_table.SUBSTEP_STUDY.read_text())
+    assert block.strip() == readme_table.substep_table(study).strip(), \
+        "README's sub-step table differs from bench/results/learning_substep.json: run python -m bench.readme_table"
+
+
 def test_the_report_is_one_full_run_and_its_verdicts_follow_from_its_numbers():
     report = _report()
     assert not report["quick"], "the README's table comes from a full run, not --quick"
