@@ -85,12 +85,14 @@ def overhead_figures(repeats: int) -> list[Figure]:
                 master.step()
             return (time.perf_counter() - start) / steps
 
+        setters = [robot.setter("q_ref", q_ref) for q_ref in replay]     # prepared as the master prepares its own
+
         def fmu_steps() -> float:
             master.restore_state(start_state)
             t0, h = master.time_s, master.step_s
             start = time.perf_counter()
-            for n, q_ref in enumerate(replay, start=1):
-                robot.set_buffer("q_ref", q_ref)
+            for n, set_q_ref in enumerate(setters, start=1):
+                robot.call(set_q_ref)
                 cpg.do_step_to(t0 + n * h, False)
                 robot.do_step_to(t0 + n * h, False)
             return (time.perf_counter() - start) / steps

@@ -13,16 +13,19 @@ The learner sees observations and rewards, and the episode's end. For every scen
   (max - min) of the reference's returns;
 - `return_rank_correlation`: Spearman's correlation of the returns of the sequences that end alike with the
   reference's (1: the same order of better and worse action sequences);
-- `observation_error`: RMS of the observation's error (it is scaled to order one, features.py) over all
-  components and steps, over the pooled standard deviation of the reference's observations;
+- `observation_error`: per observation component, the RMS error over the steps, over that component's
+  standard deviation in the reference; the largest over the components that vary (the vertical and angular
+  velocities at the period's end are the first to move);
 - `differing_ends`: sequences that end at another step or by another event than the reference's. A safety
   event is a threshold on a peak over the action period (a joint torque, say): a peak near its threshold flips
   with the sub-step, the reference's own included (0.25 ms against 0.5 ms flips some as well).
 
-A sub-step coarser than the scenario's default is good enough for training when reward and return errors are at
-most TOLERANCE, the returns keep their order (correlation >= MIN_RANK_CORRELATION) and it flips no more ends
-than the default sub-step does against the same reference (the default's own row is the status quo, reported
-only). Random actions (uniform
+A sub-step coarser than the scenario's default is good enough for training when reward, return and observation
+errors are at most TOLERANCE, the returns keep their order (correlation >= MIN_RANK_CORRELATION, from at least
+three sequences that end alike) and it flips no more ends than the default sub-step does against the same
+reference (the default's own row is the status quo, reported only). On a scenario where no episode ends by a
+safety event the last criterion holds trivially; and random actions are not the near-optimal ones training
+ends on: a pass here is necessary, not sufficient. Random actions (uniform
 in [-1, 1], a new one each 1 s step) stand for the exploration the learner does; each sequence starts from the
 scenario's randomised reset with the same seed at every sub-step.
 
@@ -33,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -79,7 +83,8 @@ class Comparison:
         if self.sub_step_s <= default.sub_step_s:
             return None
         return (self.reward_error <= TOLERANCE and self.return_error <= TOLERANCE
-                and not self.return_rank_correlation < MIN_RANK_CORRELATION      # NaN: too few alike to rank
+                and self.observation_error <= TOLERANCE
+                and self.return_rank_correlation >= MIN_RANK_CORRELATION      # NaN (too few alike to rank) fails
                 and self.differing_ends <= default.differing_ends)
 
 
@@ -139,7 +144,7 @@ def compare(name: str, sub_step_s: float, reference_s: float, run: Episodes, ref
         ends_on_event = (ours_end != "truncated" and len(ours) == n) or (theirs_end != "truncated" and len(theirs) == n)
         shaped = n - 1 if ends_on_event else n
         reward_differences.append(ours[:shaped] - theirs[:shaped])
-        reference_rewards.append(theirs[:n])
+        reference_rewards.append(theirs[:shaped])
         observation_differences.append(ours_obs[:n + 1] - theirs_obs[:n + 1])
         reference_observations.append(theirs_obs[:n + 1])
     rewards_ref = np.concatenate(reference_rewards)
@@ -147,11 +152,13 @@ def compare(name: str, sub_step_s: float, reference_s: float, run: Episodes, ref
     returns = np.array([r.sum() for r in run.rewards])
     returns_ref = np.array([r.sum() for r in reference.rewards])
     spread = max(float(returns_ref.max() - returns_ref.min()), 1e-12)
-    return_error = float(np.abs(returns - returns_ref)[alike].max() / spread) if any(alike) else float("inf")
+    return_error = float(np.abs(returns - returns_ref)[alike].max() / spread) if any(alike) else math.inf
     observations_ref = np.concatenate(reference_observations)
-    observation_error = float(np.sqrt(np.mean(np.concatenate(observation_differences) ** 2))
-                              / max(observations_ref.std(), 1e-12))
-    rank = _spearman(returns[alike], returns_ref[alike]) if sum(alike) >= 3 else float("nan")
+    scale = observations_ref.std(axis=0)
+    varying = scale > 1e-9
+    rms = np.sqrt(np.mean(np.concatenate(observation_differences) ** 2, axis=0))
+    observation_error = float((rms[varying] / scale[varying]).max())
+    rank = _spearman(returns[alike], returns_ref[alike]) if sum(alike) >= 3 else math.nan
     return Comparison(name, sub_step_s, reference_s, reward_error, return_error, rank, observation_error,
                       alike.count(False))
 
@@ -177,6 +184,33 @@ def learning_scenarios() -> list[Path]:
     return sorted(SCENARIO_DIR.glob("learn_*.toml"))
 
 
+def study_inputs() -> dict[str, str]:
+    """What the study's numbers depend on: the FMUs' build tokens and each learning scenario's text (sha256), and
+    this module's source, so a test can tell a study made on other physics or other rules."""
+    import hashlib
+
+    from components.cpg import fmu as cpg_fmu
+    from components.robot import fmu as robot_fmu
+
+    inputs = {"robot_fmu": robot_fmu.build().token, "cpg_fmu": cpg_fmu.build().token,
+              "bench/learning_substep.py": hashlib.sha256(Path(__file__).read_bytes()).hexdigest()}
+    for path in learning_scenarios():
+        inputs[path.name] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return inputs
+
+
+def _json_safe(row: dict) -> dict:
+    """NaN (a correlation from too few sequences) and infinity (no sequence ends alike) as None: JSON has
+    neither; read back as NaN, which fails every criterion."""
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
+
+
+def comparison_of(row: dict) -> Comparison:
+    """A committed row back as a Comparison (None back to NaN)."""
+    fields = {k: v for k, v in row.items() if k != "good_for_training"}
+    return Comparison(**{k: (math.nan if v is None else v) for k, v in fields.items()})
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.learning_substep", description=__doc__.splitlines()[0])
     parser.add_argument("--sequences", type=int, default=SEQUENCES, help=f"action sequences (default {SEQUENCES})")
@@ -194,11 +228,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         shipped = {path.stem: shipped_sub_step_s(load_scenario(path)) for path in learning_scenarios()}
+        rows = [_json_safe({**asdict(c), "good_for_training": c.good_for_training(defaults[c.scenario])})
+                for c in comparisons]
         args.json.write_text(json.dumps({"sequences": args.sequences, "steps": args.steps, "tolerance": TOLERANCE,
-                                         "shipped_sub_step_s": shipped,
-                                         "min_rank_correlation": MIN_RANK_CORRELATION,
-                                         "comparisons": [{**asdict(c), "good_for_training": c.good_for_training(
-                                             defaults[c.scenario])} for c in comparisons]}, indent=2))
+                                         "min_rank_correlation": MIN_RANK_CORRELATION, "shipped_sub_step_s": shipped,
+                                         "inputs": study_inputs(), "comparisons": rows}, indent=2))
     return 0
 
 

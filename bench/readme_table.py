@@ -13,10 +13,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from bench.figures import value_text
+from bench.suite import GROUPS
 from components import doc_blocks
+from components.errors import HexapodError
 
 ROOT = Path(__file__).resolve().parents[1]
 REPORT = ROOT / "bench" / "results" / "bench.json"
@@ -49,6 +52,10 @@ def markdown_table(report: dict) -> str:
     return machine_line(report) + "\n\n" + "\n".join(rows)
 
 
+def _cell(value: float | None, digits: int = 4) -> str:
+    return "n/a" if value is None else f"{value:.{digits}f}"
+
+
 def substep_table(study: dict) -> str:
     """The learner's-view sub-step study as a markdown table (bench/learning_substep.py defines the columns)."""
     rows = [f"{study['sequences']} random action sequences of {study['steps']} steps of 1 s per scenario; errors "
@@ -60,24 +67,43 @@ def substep_table(study: dict) -> str:
         verdict = {None: "its default", True: "good for training", False: "**not** good for training"}[
             c["good_for_training"]]
         rows.append(f"| {c['scenario']} | {c['sub_step_s'] * 1e3:g} ms | {c['reference_sub_step_s'] * 1e3:g} ms "
-                    f"| {c['reward_error']:.4f} | {c['return_error']:.4f} | {c['return_rank_correlation']:.3f} "
-                    f"| {c['observation_error']:.4f} | {c['differing_ends']} | {verdict} "
+                    f"| {_cell(c['reward_error'])} | {_cell(c['return_error'])} "
+                    f"| {_cell(c['return_rank_correlation'], 3)} "
+                    f"| {_cell(c['observation_error'])} | {c['differing_ends']} | {verdict} "
                     f"| {study['shipped_sub_step_s'][c['scenario']] * 1e3:g} ms |")
     return "\n".join(rows)
 
 
+def _read(path: Path, what: str) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as error:
+        raise HexapodError(f"{path}: cannot read {what} ({error})") from None
+
+
 def write(report_path: Path = REPORT, readme: Path = README, study_path: Path = SUBSTEP_STUDY) -> None:
-    text = doc_blocks.replace(readme.read_text(), KIND, MARKER, markdown_table(json.loads(report_path.read_text())))
-    text = doc_blocks.replace(text, KIND, SUBSTEP_MARKER, substep_table(json.loads(study_path.read_text())))
+    """Both README tables from the files; HexapodError for a missing file or a quick or partial report."""
+    report = _read(report_path, "the bench report")
+    if report.get("quick") or report.get("groups") != [g.name for g in GROUPS]:
+        raise HexapodError(f"{report_path}: the README's table needs a full run (hexapod bench --json PATH), not "
+                           "--quick or --only")
+    text = doc_blocks.replace(readme.read_text(), KIND, MARKER, markdown_table(report))
+    text = doc_blocks.replace(text, KIND, SUBSTEP_MARKER, substep_table(_read(study_path, "the sub-step study")))
     readme.write_text(text)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.readme_table", description=__doc__.splitlines()[0])
     parser.add_argument("--report", type=Path, default=REPORT, help=f"a bench --json report (default {REPORT})")
+    parser.add_argument("--study", type=Path, default=SUBSTEP_STUDY,
+                        help=f"a learning_substep --json study (default {SUBSTEP_STUDY})")
     args = parser.parse_args(argv)
-    write(args.report)
-    print(f"README.md: bench tables from {args.report} and {SUBSTEP_STUDY}")
+    try:
+        write(args.report, study_path=args.study)
+    except HexapodError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 1
+    print(f"README.md: bench tables from {args.report} and {args.study}")
     return 0
 
 

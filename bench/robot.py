@@ -27,6 +27,8 @@ from rich.console import Console
 from rich.table import Table
 
 from components.cpg import fmu as cpg_fmu
+from components.errors import BuildError, HexapodError
+from components.fmi3.build import C_COMPILER
 from components.fmi3.importer import FmuInstance, read_description, variable_refs
 from components.fmi3.raw import library_path
 from components.robot import fmu as robot_fmu
@@ -52,21 +54,33 @@ def build_harness() -> Path:
     digest = hashlib.sha256(repr(command).encode() + b"".join(s.read_bytes() for s in sources)).hexdigest()[:16]
     output = BUILD_DIR / f"robot_dynamics-{digest}"
     if not output.exists():
-        BUILD_DIR.mkdir(exist_ok=True)
         print("compiling bench/robot_dynamics.cpp (about a minute) ...")
-        subprocess.run([part.replace("{output}", str(output)) for part in command], check=True)
+        _compile_to(output, command)
     return output
 
 
+def _compile_to(output: Path, command: list[str]) -> None:
+    """Run `command` ("{output}" in it) into a partial file renamed to `output` once it succeeded, so that an
+    interrupted compile never leaves a binary the cache would take; BuildError if the compiler fails."""
+    BUILD_DIR.mkdir(exist_ok=True)
+    partial = output.with_name(output.name + ".partial")
+    try:
+        subprocess.run([part.replace("{output}", str(partial)) for part in command], check=True)
+    except (OSError, subprocess.CalledProcessError) as error:
+        partial.unlink(missing_ok=True)
+        raise BuildError(f"bench/{output.name.split('-')[0]}", "compile", str(error)) from None
+    partial.replace(output)
+
+
 def build_fmu_driver() -> Path:
-    """Compile fmu_driver.c (plain C, a second), cached by a hash of its source and command."""
+    """Compile fmu_driver.c (plain C, a second; the C compiler the FMUs are built with), cached by a hash of its
+    source and command."""
     source = HERE / "fmu_driver.c"
-    command = ["cc", "-O2", "-std=c11", "-D_POSIX_C_SOURCE=200809L", str(source), "-o", "{output}", "-ldl"]
+    command = [C_COMPILER, "-O2", "-std=c11", "-D_POSIX_C_SOURCE=200809L", str(source), "-o", "{output}", "-ldl"]
     digest = hashlib.sha256(repr(command).encode() + source.read_bytes()).hexdigest()[:16]
     output = BUILD_DIR / f"fmu_driver-{digest}"
     if not output.exists():
-        BUILD_DIR.mkdir(exist_ok=True)
-        subprocess.run([part.replace("{output}", str(output)) for part in command], check=True)
+        _compile_to(output, command)
     return output
 
 
@@ -86,7 +100,7 @@ def fmu_sub_step_from_c_us(references: np.ndarray, step_s: float, repeats: int =
                              input=f"{len(references)} {references.shape[1]}\n{rows}\n", capture_output=True,
                              text=True, check=False)
     if run.returncode != 0:
-        raise RuntimeError(f"bench/fmu_driver.c failed: {run.stderr.strip()}")
+        raise HexapodError(f"bench/fmu_driver.c failed: {run.stderr.strip()}")
     sub_steps_per_do_step = step_s / RobotConfig().sub_step_s
     return [us / sub_steps_per_do_step for us in json.loads(run.stdout)["us_per_do_step"]]
 

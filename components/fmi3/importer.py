@@ -225,6 +225,9 @@ class FmuInstance:
                 slave.freeInstance()
             except Exception:  # noqa: BLE001, S110 - freeing is best effort on every path out
                 pass
+        raw = getattr(self, "_raw", None)
+        if raw is not None:
+            raw.release()
         shutil.rmtree(self._unzip_dir, ignore_errors=True)
 
     def close(self) -> None:
@@ -300,8 +303,9 @@ class FmuInstance:
         buffer = self._buffer(name)
         if values is buffer.values:
             return buffer.set
-        if len(values) != len(buffer.values):
-            raise HexapodError(f"{self.name}.{name} holds {len(buffer.values)} values, got a buffer of {len(values)}")
+        if len(values) != len(buffer.values) or values._type_ is not buffer.values._type_:
+            raise HexapodError(f"{self.name}.{name} holds {len(buffer.values)} {buffer.type_name} values, got a "
+                               f"buffer of {len(values)} {values._type_.__name__}")
         return self._raw.values_call("Set", buffer.type_name, buffer.vrs, values)
 
     def reader(self, names: list[str]) -> VariableReader:

@@ -36,6 +36,10 @@ def library_path(unzip_directory: Path | str, model_identifier: str, platform: s
     return Path(unzip_directory) / "binaries" / platform / f"{model_identifier}.so"
 
 
+#: What a function without argtypes may be given: ctypes scalars, arrays and byref()s.
+_CTYPES_ARGUMENTS = (ctypes._SimpleCData, ctypes.Array, type(ctypes.byref(c_int())))
+
+
 class PreparedCall:
     """One FMI call with every argument a ctypes object made once: calling it converts nothing.
 
@@ -47,6 +51,9 @@ class PreparedCall:
     __slots__ = ("arguments", "function", "name")
 
     def __init__(self, name: str, function: ctypes._CFuncPtr, arguments: tuple) -> None:
+        for argument in arguments:     # a bare Python int would go through as a 32-bit C int: refuse it here
+            if not isinstance(argument, _CTYPES_ARGUMENTS):
+                raise TypeError(f"{name}: argument {argument!r} is not a ctypes object")
         self.name, self.function, self.arguments = name, function, arguments
 
     def __call__(self) -> int:
@@ -57,7 +64,9 @@ class RawFunctions:
     """Direct calls into one FMU instance. Every call returns the FMI status (0 OK ... 4 Fatal)."""
 
     def __init__(self, instance: c_void_p, functions: dict[str, ctypes._CFuncPtr]) -> None:
-        self.instance, self.functions = instance, functions
+        #: shared by every prepared call of this instance and read at each call: `release` sets it to NULL
+        self.instance = instance
+        self._functions = functions
         self._time_s, self._step_s = c_double(), c_double()
         self._no_set_state_prior = {True: fmi3Boolean(True), False: fmi3Boolean(False)}
 
@@ -73,7 +82,7 @@ class RawFunctions:
         functions = {}
         for name in FUNCTIONS:
             try:
-                function = dll[name]        # a function object of our own: fmpy's keep their argtypes
+                function = dll[name]        # a new function object: no argtypes, whatever else loaded the library
             except AttributeError:
                 raise ImporterError(f"raw FMI calls: {library.name} does not export {name}") from None
             function.restype = c_int
@@ -87,21 +96,27 @@ class RawFunctions:
             raise TypeError(f"fmi3{direction}{type_name}: arrays of {vrs._type_.__name__} and "
                             f"{values._type_.__name__}, not of fmi3ValueReference and {type_name}")
         name = f"fmi3{direction}{type_name}"
-        return PreparedCall(name, self.functions[name], (self.instance, vrs, c_size_t(len(vrs)), values,
+        return PreparedCall(name, self._functions[name], (self.instance, vrs, c_size_t(len(vrs)), values,
                                                          c_size_t(len(values))))
 
     def do_step(self, time_s: float, step_s: float, no_set_state_prior: bool, out: tuple) -> int:
         """fmi3DoStep; `out` holds byref()s of (eventHandlingNeeded, terminate, earlyReturn, lastSuccessfulTime)."""
-        self._time_s.value, self._step_s.value = time_s, step_s
-        return self.functions["fmi3DoStep"](self.instance, self._time_s, self._step_s,
+        self._time_s.value, self._step_s.value = time_s, step_s      # one instance, one thread (FMI's rule)
+        return self._functions["fmi3DoStep"](self.instance, self._time_s, self._step_s,
                                             self._no_set_state_prior[bool(no_set_state_prior)], *out)
 
     def get_state_call(self, state: c_void_p) -> PreparedCall:
         """fmi3GetFMUState into `state` (memory reused when `state` is already set)."""
-        return PreparedCall("fmi3GetFMUState", self.functions["fmi3GetFMUState"], (self.instance, ctypes.byref(state)))
+        return PreparedCall("fmi3GetFMUState", self._functions["fmi3GetFMUState"],
+                            (self.instance, ctypes.byref(state)))
 
     def set_state_call(self, state: c_void_p) -> PreparedCall:
-        return PreparedCall("fmi3SetFMUState", self.functions["fmi3SetFMUState"], (self.instance, state))
+        return PreparedCall("fmi3SetFMUState", self._functions["fmi3SetFMUState"], (self.instance, state))
+
+    def release(self) -> None:
+        """After the instance is freed: every prepared call passes NULL, which the FMU refuses (fmi3Error),
+        instead of a dangling pointer."""
+        self.instance.value = None
 
 
 def _fmpy_version() -> str:

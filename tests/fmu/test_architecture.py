@@ -3,6 +3,7 @@ importer checks what it needs, FMUs ship sources an importer can rebuild."""
 
 from __future__ import annotations
 
+import ctypes
 import re
 import zipfile
 from pathlib import Path
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 
 from components import registry
-from components.errors import ImporterError, ScenarioError
+from components.errors import FmuCallError, ImporterError, ScenarioError
 from components.fmi3.importer import FmuInstance, read_description
 from components.fmi3.raw import RawFunctions
 from components.registry import Component
@@ -169,3 +170,29 @@ def test_the_robot_build_description_names_what_a_rebuild_needs(robot_fmu_path):
     with zipfile.ZipFile(robot_fmu_path) as archive:
         xml = archive.read("sources/buildDescription.xml").decode()
     assert "pinocchio" in xml and "libtinyxml2.so.11" in xml
+
+
+def test_prepared_calls_of_a_closed_instance_fail_instead_of_using_freed_memory(cpg_fmu_path):
+    """Every prepared call shares the instance pointer, set to NULL when the instance is freed: the FMU refuses
+    the call (without it a getter read freed memory and doStep crashed the interpreter)."""
+    instance = FmuInstance(cpg_fmu_path)
+    instance.initialize()
+    get, _ = instance.getter("q_ref")
+    instance.close()
+    with pytest.raises(FmuCallError):
+        instance.call(get)
+    with pytest.raises(FmuCallError):
+        instance.do_step_to(0.01)
+
+
+def test_a_prepared_call_refuses_a_bare_python_number():
+    from ctypes import c_int
+
+    from components.fmi3.raw import PreparedCall
+
+    libc = ctypes.CDLL(None)
+    with pytest.raises(TypeError, match="not a ctypes object"):
+        PreparedCall("labs", libc.labs, (2**40,))          # without argtypes it would be cut to 32 bits: 0
+    libc.labs.restype = ctypes.c_long
+    assert PreparedCall("labs", libc.labs, (ctypes.c_long(-(2**40)),))() == 2**40
+    assert PreparedCall("abs", libc.abs, (c_int(-3),))() == 3

@@ -25,3 +25,10 @@ def test_a_learning_scenario_trains_coarser_than_its_default_only_where_the_stud
             assert row is not None and row["good_for_training"], f"{path.name} trains at {shipped} s unchecked"
         else:
             assert shipped == pytest.approx(default), f"{path.name}: a sub-step finer than its default"
+
+
+def test_the_committed_study_was_made_on_these_fmus_scenarios_and_rules():
+    study = json.loads(ls.RESULTS.read_text())
+    assert study["inputs"] == ls.study_inputs(), \
+        "the FMUs, a learning scenario or the study changed since it ran: python -m bench.learning_substep --json " \
+        "bench/results/learning_substep.json"

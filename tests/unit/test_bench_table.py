@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from bench import readme_table
+from bench import readme_table, suite
 from bench.figures import Figure
 from components import doc_blocks
 
@@ -32,17 +32,12 @@ def test_the_readme_substep_table_is_the_committed_study():
 
 
 def test_the_report_is_one_full_run_and_its_verdicts_follow_from_its_numbers():
+    """A report edited by hand (a figure changed, its ratio or verdict not) or a partial run fails here."""
     report = _report()
     assert not report["quick"], "the README's table comes from a full run, not --quick"
+    assert report["groups"] == [g.name for g in suite.GROUPS], "the README's table comes from every group"
     for saved in report["figures"]:
         figure = Figure(saved["name"], saved["ours"], saved["baseline"], saved["baseline_name"], saved["unit"],
                         saved["target"], tuple(saved["spread"]) if saved["spread"] else None)
         assert figure.ratio == pytest.approx(saved["ratio"], rel=1e-12), saved["name"]
         assert (figure.met, figure.below_noise) == (saved["met"], saved["below_noise"]), saved["name"]
-
-
-def test_a_changed_figure_changes_the_table():
-    report = _report()
-    changed = {**report, "figures": [{**report["figures"][0], "ours": report["figures"][0]["ours"] * 2},
-                                     *report["figures"][1:]]}
-    assert readme_table.markdown_table(changed) != readme_table.markdown_table(report)

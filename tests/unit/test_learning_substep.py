@@ -23,6 +23,16 @@ def test_identical_episodes_have_no_error():
     assert np.isnan(c.return_rank_correlation)        # two sequences are too few to rank
 
 
+def test_the_observation_error_is_the_worst_component_against_its_own_spread():
+    reference = _episodes([[1.0, 2.0], [0.0, 1.0]], ["truncated", "truncated"])
+    run = _episodes([[1.0, 2.0], [0.0, 1.0]], ["truncated", "truncated"])
+    for observations in run.observations:
+        observations[:, 2] += 0.1                      # one component off by 0.1, the others exact
+    c = ls.compare("s", 2e-3, 0.5e-3, run, reference)
+    spread = np.concatenate(reference.observations)[:, 2].std()
+    assert c.observation_error == pytest.approx(0.1 / spread)
+
+
 def test_a_reward_error_is_measured_against_the_reward_spread():
     reference = _episodes([[1.0, 3.0], [-1.0, 1.0]], ["truncated", "truncated"])     # rewards' std: sqrt(2)
     run = _episodes([[1.1, 3.1], [-0.9, 1.1]], ["truncated", "truncated"])
@@ -47,11 +57,13 @@ def test_a_coarser_step_must_not_flip_more_ends_than_the_default():
     assert not coarse.good_for_training(default)
     assert ls.Comparison("s", 2e-3, 0.5e-3, 0.01, 0.01, 1.0, 0.0, 1).good_for_training(default)
     assert not ls.Comparison("s", 2e-3, 0.5e-3, ls.TOLERANCE * 1.01, 0.0, 1.0, 0.0, 0).good_for_training(default)
+    assert not ls.Comparison("s", 2e-3, 0.5e-3, 0.0, 0.0, 1.0, ls.TOLERANCE * 1.01, 0).good_for_training(default)
+    assert not ls.Comparison("s", 2e-3, 0.5e-3, 0.0, 0.0, float("nan"), 0.0, 0).good_for_training(default)
 
 
 def test_the_committed_study_covers_every_learning_scenario_and_its_verdicts_follow_from_its_numbers():
     study = json.loads(ls.RESULTS.read_text())
-    rows = [ls.Comparison(**{k: v for k, v in row.items() if k != "good_for_training"}) for row in study["comparisons"]]
+    rows = [ls.comparison_of(row) for row in study["comparisons"]]
     assert {r.scenario for r in rows} == {p.stem for p in ls.learning_scenarios()}
     defaults = {r.scenario: r for r in rows if r.sub_step_s == pytest.approx(2 * r.reference_sub_step_s)}
     assert len(defaults) == len({r.scenario for r in rows})
