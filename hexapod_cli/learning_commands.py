@@ -34,7 +34,8 @@ def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[arg
 
     evaluate = commands.add_parser("evaluate", help="run a trained policy for one episode (run log, summary)",
                                    description="Run a checkpoint's policy deterministically for one episode.")
-    evaluate.add_argument("checkpoint", type=Path, metavar="CKPT", help="a checkpoint of hexapod train")
+    evaluate.add_argument("checkpoint", type=Path, metavar="CKPT",
+                          help="a checkpoint of hexapod train, or its policy file (NAME.policy.safetensors)")
     evaluate.add_argument("--scenario", type=Path, help="another scenario with the same actions (default: the "
                                                         "training scenario)")
     evaluate.add_argument("--out", type=Path, metavar="LOG", help="run log (default logs/<scenario>-<time>.mcap)")

@@ -1,14 +1,19 @@
-"""The training checkpoint: one type, saved and loaded here only (its format lives nowhere else).
+"""The training checkpoint and the policy file: saved and loaded here only (their format lives nowhere else).
 
-A checkpoint (`DIR/checkpoint-<episode>.pt`, `DIR/final.pt`, on Ctrl-C `DIR/interrupted.pt`) holds the
-learner (networks, optimisers, buffer, generators), every rollout worker's co-simulation state, the
-trainer's counters and episode history, and `meta`: the training scenario's path and text, its seed,
-the worker count and the learning configuration. The scenario travels inside, so `train --resume` and
-`evaluate` need nothing but the file.
+A checkpoint (`DIR/checkpoint-<episode>.safetensors`, `DIR/final.safetensors`, on Ctrl-C
+`DIR/interrupted.safetensors`) holds the learner (networks, optimisers, buffer, generators), every rollout
+worker's co-simulation state, the trainer's counters and episode history, and `meta`: the training scenario's
+path and text, its seed, the worker count and the learning configuration. The scenario travels inside, so
+`train --resume` and `evaluate` need nothing but the file. Beside each one, `<name>.policy.safetensors` holds
+only what `evaluate` needs: the actor's weights and `meta`.
+
+Both are safetensors files: raw tensors plus a JSON document (`safe_state.py`), so loading one runs no code
+from the file; the pickle-based `.pt` files of format 1 are refused, never unpickled.
 """
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -23,8 +28,10 @@ if TYPE_CHECKING:
     from learning.config import DdpgConfig
     from learning.ddpg import Ddpg
 
-#: The on-disk format's version; a file of another version is refused, not guessed at.
-CHECKPOINT_VERSION = 1
+#: The on-disk format's version; a file of another version is refused, not guessed at (1: pickled .pt files).
+CHECKPOINT_VERSION = 2
+#: The safetensors metadata's "format" of a checkpoint and of a policy file.
+CHECKPOINT_FORMAT, POLICY_FORMAT = "hexapod-checkpoint", "hexapod-policy"
 #: The keys of the saved payload (a dict, so the file reads without this module's classes).
 PAYLOAD_KEYS = ("version", "learner", "global_step", "episodes", "obs", "returns", "env_states", "meta", "wall_s")
 #: The keys of its `meta` (training_meta).
@@ -45,27 +52,21 @@ class Checkpoint:
     wall_s: float                     #: training wall time so far
 
     def save(self, path: Path) -> Path:
-        """Write atomically (a partial file, then a rename), with Ctrl-C deferred until it is on disk."""
+        """Write the checkpoint and its policy file beside it (`policy_path`), each atomically (a partial file,
+        then a rename), with Ctrl-C deferred until both are on disk."""
+        payload = {"version": CHECKPOINT_VERSION, **{key: getattr(self, key) for key in PAYLOAD_KEYS[1:]}}
+        policy = {"version": CHECKPOINT_VERSION, "actor": self.learner["actor"], "meta": self.meta}
         from cosim.interrupts import deferred_interrupts
 
-        payload = {"version": CHECKPOINT_VERSION, **{key: getattr(self, key) for key in PAYLOAD_KEYS[1:]}}
-        partial = path.with_suffix(".pt.partial")
         with deferred_interrupts():
-            torch.save(payload, partial)
-            partial.replace(path)
+            _write(path, CHECKPOINT_FORMAT, payload)
+            _write(policy_path(path), POLICY_FORMAT, policy)
         return path
 
     @classmethod
     def load(cls, path: Path) -> Checkpoint:
-        """Read a checkpoint written by `save`; CheckpointError for anything else."""
-        if not path.is_file():
-            raise CheckpointError(str(path), "no such checkpoint")
-        try:
-            payload = torch.load(path, weights_only=False)
-        except Exception as error:  # noqa: BLE001 - torch raises many kinds for a bad file
-            raise CheckpointError(str(path), f"not a readable checkpoint ({error})") from None
-        if not isinstance(payload, dict) or payload.get("version") != CHECKPOINT_VERSION:
-            raise CheckpointError(str(path), f"not a hexapod training checkpoint (version {CHECKPOINT_VERSION})")
+        """Read a checkpoint written by `save`; CheckpointError for anything else (a policy file included)."""
+        payload = _read(path, CHECKPOINT_FORMAT)
         missing = [key for key in PAYLOAD_KEYS if key not in payload]
         meta = payload.get("meta")
         if isinstance(meta, dict):
@@ -76,9 +77,38 @@ class Checkpoint:
             raise CheckpointError(str(path), f"a checkpoint without {', '.join(missing)}")
         return cls(**{key: payload[key] for key in PAYLOAD_KEYS[1:]})
 
+    def policy(self) -> Policy:
+        return Policy(self.learner["actor"], self.meta)
+
     @property
     def workers(self) -> int:
         return int(self.meta["workers"])
+
+    def scenario(self) -> Scenario:
+        """The training scenario, parsed from the text stored inside."""
+        return self.policy().scenario()
+
+
+@dataclass
+class Policy:
+    """What acting needs: the actor's weights and the training's `meta` (its scenario inside)."""
+
+    actor_state: dict[str, torch.Tensor]     #: the actor network's state_dict
+    meta: dict[str, str]
+
+    @classmethod
+    def load(cls, path: Path) -> Policy:
+        """A policy file, or the policy of a full checkpoint; CheckpointError for anything else."""
+        payload, kind = _read_either(path)
+        if kind == CHECKPOINT_FORMAT:
+            return Checkpoint.load(path).policy()
+        actor, meta = payload.get("actor"), payload.get("meta")
+        if not isinstance(actor, dict) or not all(isinstance(v, torch.Tensor) for v in actor.values()) \
+                or "net.0.weight" not in actor:
+            raise CheckpointError(str(path), "a policy file without the actor's weights")
+        if not isinstance(meta, dict) or any(not isinstance(meta.get(key), str) for key in META_KEYS):
+            raise CheckpointError(str(path), f"a policy file without meta ({', '.join(META_KEYS)})")
+        return cls(actor, meta)
 
     def scenario(self) -> Scenario:
         """The training scenario, parsed from the text stored inside."""
@@ -93,15 +123,78 @@ class Checkpoint:
     @property
     def n_observations(self) -> int:
         """The actor's input width (the observation the policy was trained on)."""
-        return int(self.learner["actor"]["net.0.weight"].shape[1])
+        return int(self.actor_state["net.0.weight"].shape[1])
 
     def actor(self, n_actions: int, config: DdpgConfig) -> Ddpg:
-        """A learner holding this checkpoint's actor (for acting greedily; its critic and buffer are fresh)."""
+        """A learner holding this actor (for acting greedily; its critic and buffer are fresh)."""
         from learning.ddpg import Ddpg
 
         learner = Ddpg(self.n_observations, n_actions, config, 0)
-        learner.actor.load_state_dict(self.learner["actor"])
+        try:
+            learner.actor.load_state_dict(self.actor_state)
+        except RuntimeError as error:
+            raise CheckpointError(self.meta.get("scenario_path", "?"), f"the stored actor does not fit the "
+                                                                      f"scenario's actions ({error})") from None
         return learner
+
+
+def policy_path(checkpoint_path: Path) -> Path:
+    """The policy file written beside a checkpoint: final.safetensors -> final.policy.safetensors."""
+    return checkpoint_path.with_name(checkpoint_path.name.removesuffix(SUFFIX) + ".policy" + SUFFIX)
+
+
+#: The file name suffix of checkpoints and policy files.
+SUFFIX = ".safetensors"
+
+
+def _write(path: Path, kind: str, payload: dict) -> None:
+    from safetensors.torch import save_file
+
+    from learning.safe_state import encode
+
+    document, tensors = encode(payload)
+    partial = path.with_name(path.name + ".partial")
+    save_file(tensors, str(partial), metadata={"format": kind, "version": str(CHECKPOINT_VERSION),
+                                               "state": json.dumps(document)})
+    partial.replace(path)
+
+
+def _read_either(path: Path) -> tuple[dict, str]:
+    """The payload of a checkpoint or policy file, and which it is; CheckpointError for anything else."""
+    from safetensors import safe_open
+
+    from learning.safe_state import decode
+
+    if not path.is_file():
+        raise CheckpointError(str(path), "no such checkpoint" if path.exists() is False else "not a file")
+    with path.open("rb") as stream:
+        head = stream.read(4)
+    if head[:2] == b"PK" or head[:1] == b"\x80":
+        raise CheckpointError(str(path), "a pickled checkpoint (format 1, .pt): not loaded, since unpickling a "
+                                         "file can run any code; train again to get a .safetensors checkpoint")
+    try:
+        with safe_open(str(path), framework="pt") as stored:
+            metadata = stored.metadata() or {}
+            kind = metadata.get("format")
+            if kind not in (CHECKPOINT_FORMAT, POLICY_FORMAT) or metadata.get("version") != str(CHECKPOINT_VERSION):
+                raise CheckpointError(str(path), f"not a hexapod training checkpoint or policy (format "
+                                                 f"{CHECKPOINT_VERSION})")
+            payload = decode(json.loads(metadata["state"]), stored.get_tensor)
+    except CheckpointError:
+        raise
+    except Exception as error:  # noqa: BLE001 - safetensors, json and decode raise their own kinds
+        raise CheckpointError(str(path), f"not a readable checkpoint ({error})") from None
+    if not isinstance(payload, dict) or payload.get("version") != CHECKPOINT_VERSION:
+        raise CheckpointError(str(path), f"not a hexapod training checkpoint (version {CHECKPOINT_VERSION})")
+    return payload, kind
+
+
+def _read(path: Path, kind: str) -> dict:
+    payload, found = _read_either(path)
+    if found != kind:
+        raise CheckpointError(str(path), "a policy file, not a training checkpoint (train --resume needs the "
+                                         "checkpoint beside it)")
+    return payload
 
 
 def training_meta(scenario: Scenario, learning: object, workers: int) -> dict[str, str]:

@@ -19,7 +19,7 @@ from cosim.master import Master
 from cosim.run import RunResult, run_scenario
 from cosim.scenario import load_scenario, scenario_variant
 from cosim.system import System, resolve
-from learning.checkpoint import Checkpoint
+from learning.checkpoint import Policy
 from learning.config import LearningConfig, ResetConfig, parse_learning
 from learning.ddpg import Ddpg
 from learning.env import HexapodEnv, mean_action_values
@@ -105,9 +105,10 @@ class PolicyController:
 
 def evaluate_checkpoint(checkpoint_path: Path, scenario_path: Path | None = None, log_path: Path | None = None,
                         log: bool = True, progress: Any = None) -> tuple[System, RunResult, dict[str, float], str]:  # noqa: ANN401
-    """One deterministic episode of a checkpoint's policy, on its training scenario or on `scenario_path`; the
-    run's system and result, the mean action, and the termination ("" if it ran its whole length)."""
-    checkpoint = Checkpoint.load(checkpoint_path)
+    """One deterministic episode of a checkpoint's policy (a policy file, or a full checkpoint), on its training
+    scenario or on `scenario_path`; the run's system and result, the mean action, and the termination ("" if it
+    ran its whole length)."""
+    checkpoint = Policy.load(checkpoint_path)
     trained_scenario = checkpoint.scenario()
     scenario = load_scenario(scenario_path) if scenario_path is not None else trained_scenario
     if log and not scenario.logging.enabled:      # a learning scenario logs no runs; its evaluation does

@@ -8,7 +8,8 @@ round: K updates per worker step, bounded and logged as `staleness_updates`). Th
 fixed by the seed and K, so the same seed and worker count give the same learning curve, and a
 run resumed from a checkpoint continues exactly as an uninterrupted one.
 
-Checkpoints (`DIR/checkpoint-<episode>.pt`, `DIR/final.pt`, and on Ctrl-C `DIR/interrupted.pt`):
+Checkpoints (`DIR/checkpoint-<episode>.safetensors`, `DIR/final.safetensors`, and on Ctrl-C
+`DIR/interrupted.safetensors`, each with its policy file beside it, learning/checkpoint.py):
 checkpoint.py. Where the workers run: backends.py (local processes) and ray_backend.py.
 """
 
@@ -29,7 +30,7 @@ import torch
 
 from cosim.scenario import Scenario
 from learning.backends import LocalRollouts, Rollouts, make_env
-from learning.checkpoint import Checkpoint, training_meta
+from learning.checkpoint import SUFFIX, Checkpoint, training_meta
 from learning.config import DdpgConfig, parse_learning
 from learning.ddpg import Ddpg
 from learning.training_log import UPDATE_LOG_EVERY, TrainingLog
@@ -128,7 +129,7 @@ class Trainer:
             folder, every = self.checkpoints
             done = len(state.episodes)
             if done < target and episodes_before // every < done // every:
-                self.save(folder / f"checkpoint-{done}.pt")
+                self.save(folder / f"checkpoint-{done}{SUFFIX}")
 
     def _episode_done(self, worker: int, extra: dict, target: int, progress: Callable | None) -> None:
         state = self.state
@@ -193,7 +194,7 @@ def train(scenario: Scenario | None, episodes: int | None = None, workers: int |
           rollouts_factory: Callable[[list[Callable[[], Any]]], Rollouts] | None = None,
           backend: str = "local", address: str | None = None) -> TrainResult:
     """Train on a parsed scenario until `episodes` episodes are done (default: its [learning] episodes); the
-    training log, checkpoints and final.pt go to `out_dir`. With `resume` (a checkpoint or its file), the
+    training log, checkpoints and final.safetensors go to `out_dir`. With `resume` (a checkpoint or its file), the
     checkpoint's own scenario and worker count are used (`scenario` may be None). `backend` "ray" puts the
     rollout workers on Ray actors (learning/ray_backend.py; `address` joins an existing cluster)."""
     from cosim.system import resolve
@@ -230,7 +231,7 @@ def train(scenario: Scenario | None, episodes: int | None = None, workers: int |
             for record in trainer.state.episodes:         # a resumed log holds the whole history
                 log.episode(record["global_step"] * config.action_period_s, record)
             finished = trainer.run(target, progress)
-            final = trainer.save(out_dir / ("final.pt" if finished else "interrupted.pt"))
+            final = trainer.save(out_dir / (("final" if finished else "interrupted") + SUFFIX))
     finally:
         rollouts.close()
     return TrainResult(out_dir, final, trainer.state.episodes, not finished, trainer.state.wall_s,

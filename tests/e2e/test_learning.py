@@ -40,7 +40,7 @@ def test_a_seeded_training_is_reproducible(four_episodes, tmp_path):
 
 def test_resume_continues_exactly_like_an_uninterrupted_run(four_episodes, tmp_path):
     first, out = four_episodes
-    resumed = train(None, episodes=4, out_dir=tmp_path, resume=out / "checkpoint-2.pt")
+    resumed = train(None, episodes=4, out_dir=tmp_path, resume=out / "checkpoint-2.safetensors")
     assert _curve(resumed.episodes) == _curve(first.episodes)
     for name, value in _weights(first.final_checkpoint).items():
         assert torch.equal(value, _weights(resumed.final_checkpoint)[name]), name
@@ -70,7 +70,7 @@ def test_the_training_log_holds_every_episode(four_episodes):
 def test_evaluate_runs_a_checkpoint_and_writes_a_run_log(four_episodes, tmp_path):
     _, out = four_episodes
     summary = tmp_path / "evaluate.json"
-    result = hexapod("evaluate", str(out / "final.pt"), "--out", str(tmp_path / "eval.mcap"), "--json", str(summary))
+    result = hexapod("evaluate", str(out / "final.safetensors"), "--out", str(tmp_path / "eval.mcap"), "--json", str(summary))
     assert result.returncode == 0, result.stderr
     data = json.loads(summary.read_text())
     assert data["simulated_s"] == pytest.approx(8.0) and set(data["mean_action"]) == {"cpg.mu", "cpg.phi_hk"}
@@ -124,7 +124,7 @@ def test_our_ddpg_solves_pendulum():
 
 
 def test_ctrl_c_during_training_saves_a_checkpoint_that_resumes(tmp_path, cpg_fmu_path, robot_fmu_path):
-    """`hexapod train` as a user stops it: Ctrl-C finishes the round, writes interrupted.pt and exits 130; the
+    """`hexapod train` as a user stops it: Ctrl-C finishes the round, writes interrupted.safetensors and exits 130; the
     checkpoint resumes and finishes."""
     import os
     import signal
@@ -140,15 +140,15 @@ def test_ctrl_c_during_training_saves_a_checkpoint_that_resumes(tmp_path, cpg_fm
                                 "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True, preexec_fn=interruptible)
     deadline = time.time() + 120
-    while not list(out.glob("checkpoint-*.pt")) and time.time() < deadline and process.poll() is None:
+    while not list(out.glob("checkpoint-*.safetensors")) and time.time() < deadline and process.poll() is None:
         time.sleep(0.1)
     assert process.poll() is None, process.communicate()
     os.kill(process.pid, signal.SIGINT)
     stdout, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, stdout + stderr
-    assert (out / "interrupted.pt").exists() and "Traceback" not in stderr
-    done = Checkpoint.load(out / "interrupted.pt").episodes
-    result = hexapod("train", str(scenario), "--resume", str(out / "interrupted.pt"), "--episodes", str(len(done) + 1),
+    assert (out / "interrupted.safetensors").exists() and "Traceback" not in stderr
+    done = Checkpoint.load(out / "interrupted.safetensors").episodes
+    result = hexapod("train", str(scenario), "--resume", str(out / "interrupted.safetensors"), "--episodes", str(len(done) + 1),
                      "--out", str(tmp_path / "resumed"))
     assert result.returncode == 0, result.stdout + result.stderr
 
@@ -161,7 +161,7 @@ def test_evaluate_ends_on_a_failed_step_like_the_env(four_episodes, tmp_path):
     scenario.write_text(short_learning({"components.robot.parameters.max_penetration": 0.00001,
                                         "experiment.max_step_halvings": 1}).text)
     summary = tmp_path / "evaluate.json"
-    result = hexapod("evaluate", str(out / "final.pt"), "--scenario", str(scenario), "--out",
+    result = hexapod("evaluate", str(out / "final.safetensors"), "--scenario", str(scenario), "--out",
                      str(tmp_path / "eval.mcap"), "--json", str(summary))
     assert result.returncode == 0, result.stderr
     data = json.loads(summary.read_text())
@@ -177,7 +177,7 @@ def test_evaluate_and_the_greedy_evaluator_run_the_same_episode(four_episodes):
     from learning.evaluate import GreedyEvaluator, evaluate_checkpoint
 
     result, out = four_episodes
-    _, run, mean_action, termination = evaluate_checkpoint(out / "final.pt", log=False)
+    _, run, mean_action, termination = evaluate_checkpoint(out / "final.safetensors", log=False)
     scenario = short_learning()
     evaluator = GreedyEvaluator(resolve(scenario), parse_learning(scenario))
     try:
