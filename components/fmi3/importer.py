@@ -7,11 +7,11 @@ state snapshots) the raw adapter in `raw.py`. Array variables come and go as num
 
 from __future__ import annotations
 
+import ctypes
 import math
 import shutil
 import tempfile
 import zipfile
-import ctypes
 from ctypes import byref
 from dataclasses import dataclass
 from pathlib import Path

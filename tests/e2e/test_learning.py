@@ -70,7 +70,8 @@ def test_the_training_log_holds_every_episode(four_episodes):
 def test_evaluate_runs_a_checkpoint_and_writes_a_run_log(four_episodes, tmp_path):
     _, out = four_episodes
     summary = tmp_path / "evaluate.json"
-    result = hexapod("evaluate", str(out / "final.safetensors"), "--out", str(tmp_path / "eval.mcap"), "--json", str(summary))
+    result = hexapod("evaluate", str(out / "final.safetensors"), "--out", str(tmp_path / "eval.mcap"),
+                     "--json", str(summary))
     assert result.returncode == 0, result.stderr
     data = json.loads(summary.read_text())
     assert data["simulated_s"] == pytest.approx(8.0) and set(data["mean_action"]) == {"cpg.mu", "cpg.phi_hk"}
@@ -148,7 +149,8 @@ def test_ctrl_c_during_training_saves_a_checkpoint_that_resumes(tmp_path, cpg_fm
     assert process.returncode == 130, stdout + stderr
     assert (out / "interrupted.safetensors").exists() and "Traceback" not in stderr
     done = Checkpoint.load(out / "interrupted.safetensors").episodes
-    result = hexapod("train", str(scenario), "--resume", str(out / "interrupted.safetensors"), "--episodes", str(len(done) + 1),
+    result = hexapod("train", str(scenario), "--resume", str(out / "interrupted.safetensors"),
+                     "--episodes", str(len(done) + 1),
                      "--out", str(tmp_path / "resumed"))
     assert result.returncode == 0, result.stdout + result.stderr
 

@@ -81,8 +81,8 @@ def test_training_on_ray_actors_is_the_local_training(local_ray, tmp_path, cpg_f
     assert _curve(on_ray.episodes) == _curve(local.episodes)
     # resumed on Ray from the episode-2 checkpoint: the actors take their own worker's saved state (each actor is
     # handed one state, not the list), and the run goes on exactly as the uninterrupted one
-    resumed = train(None, episodes=4, out_dir=tmp_path / "resumed", resume=tmp_path / "ray" / "checkpoint-2.safetensors",
-                    backend="ray")
+    resumed = train(None, episodes=4, out_dir=tmp_path / "resumed",
+                    resume=tmp_path / "ray" / "checkpoint-2.safetensors", backend="ray")
     assert _curve(resumed.episodes) == _curve(on_ray.episodes)
 
 

@@ -50,7 +50,8 @@ def test_a_checkpoint_round_trips_exactly(tmp_path):
     state = loaded.env_states[0]
     assert state["fmu_states"] == {"robot": b"\x00\x01raw", "cpg": b""}
     assert state["rng"]["state"]["state"] == 2**127 + 5                          # a 128-bit generator state
-    assert isinstance(state["episode"], EpisodeTotals) and (state["episode"].reward, state["episode"].steps) == (-1.5, 2)
+    episode = state["episode"]
+    assert isinstance(episode, EpisodeTotals) and (episode.reward, episode.steps) == (-1.5, 2)
     np.testing.assert_array_equal(state["episode"].actions[0], [0.1, -0.2])
     assert state["episode"].config == parse_learning(load_scenario(LEARN_FLAT))
     groups = loaded.learner["actor_optimizer"]["param_groups"][0]
