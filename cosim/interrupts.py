@@ -1,4 +1,9 @@
-"""Ctrl-C held back during short critical sections (opening and finishing a log), then delivered."""
+"""Ctrl-C and SIGTERM: held back during short critical sections (opening and finishing a log), or recorded and
+acted on at a safe point (between two communication steps, between two training rounds).
+
+SIGTERM is Ctrl-C with another exit code: the command line turns it into KeyboardInterrupt
+(`raise_on_sigterm`), so every path that finishes a log or saves a checkpoint on Ctrl-C does so on SIGTERM,
+and `exit_code()` says 143 instead of 130."""
 
 from __future__ import annotations
 
@@ -22,10 +27,73 @@ def deferred_interrupts() -> Iterator[None]:
     def hold(signum: int, frame: FrameType | None) -> None:
         received.append(signum)
 
-    previous = signal.signal(signal.SIGINT, hold)
+    previous = {signum: signal.signal(signum, hold) for signum in STOP_SIGNALS}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
     if received:
+        if _active:                 # inside a StopRequests block: it acts on the signal at its safe point
+            _active[0]._record(received[0], None)
+            return
+        _note(received[0])
         raise KeyboardInterrupt
+
+
+#: The signals that stop a run, a sweep or a training as Ctrl-C does.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_received: list[int] = []
+#: The StopRequests blocks entered, outermost first: only the outermost records (a run inside a training's round
+#: finishes, and the training stops after the round).
+_active: list[StopRequests] = []
+
+
+def _note(signum: int) -> None:
+    """Remember the first stop signal of this process (for its exit code)."""
+    if not _received:
+        _received.append(signum)
+
+
+def raise_on_sigterm() -> None:
+    """From now on SIGTERM raises KeyboardInterrupt as Ctrl-C does (main thread; the command line calls it)."""
+
+    def stop(signum: int, frame: FrameType | None) -> None:
+        _note(signum)
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+
+
+def exit_code() -> int:
+    """The exit code of a stopped command: 128 + the signal that stopped it (130 Ctrl-C, 143 SIGTERM)."""
+    return 128 + (_received[0] if _received else signal.SIGINT)
+
+
+class StopRequests:
+    """Within the block, SIGINT and SIGTERM are recorded instead of raised: `received` is the first one (or
+    None), for the caller to act on at a safe point. Inside another such block it records nothing (the outer
+    one acts). Only the main thread can install handlers; elsewhere the signals act as before."""
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+        self._previous: dict[int, object] = {}
+
+    def __enter__(self) -> StopRequests:
+        if threading.current_thread() is threading.main_thread():
+            if not _active:
+                self._previous = {signum: signal.signal(signum, self._record) for signum in STOP_SIGNALS}
+            _active.append(self)
+        return self
+
+    def _record(self, signum: int, frame: FrameType | None) -> None:
+        if self.received is None:
+            self.received = signum
+            _note(signum)
+
+    def __exit__(self, *exc: object) -> None:
+        if _active and _active[-1] is self:
+            _active.pop()
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+        self._previous = {}

@@ -12,7 +12,7 @@ from pathlib import Path
 from components.errors import HexapodError, LogError, MasterError
 from components.hooks import MetricsResult
 from cosim.channels import Sampler
-from cosim.interrupts import deferred_interrupts
+from cosim.interrupts import StopRequests, deferred_interrupts, exit_code
 from cosim.master import Master, MasterEvent
 from cosim.mcap_log import McapLog
 from cosim.metrics import LiveMetrics
@@ -125,36 +125,40 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
             metrics = LiveMetrics(system, sampler)
             started = time.perf_counter()
             events: list[MasterEvent] = []
-            while True:
-                at_end = master.step_index >= stop.n_steps
-                if master.step_index % decimation == 0 or at_end:     # the last point always: run = analyze
-                    sampler.read()
-                    metrics.record(master.time_s)
-                    if writer:
-                        writer.write_point(master.time_s, sampler)
-                if master.events:
-                    events += master.events
-                    if writer:
-                        writer.events(master.events)
-                    master.events.clear()
-                if progress and master.step_index % PROGRESS_EVERY_STEPS == 0:
-                    progress(master.time_s)
-                if at_end or (controller is not None and controller(master) and _logged_end(master, sampler,
-                                                                                               metrics, writer)):
-                    break
-                try:
-                    master.step()
-                except MasterError as error:
-                    if not _controller_takes(controller, master, error):
-                        raise
-                    last = MasterEvent(master.time_s, "error", error.component, str(error))
-                    events += [*master.events, last]
-                    _flush_events(writer, master, last)
-                    _logged_end(master, sampler, metrics, writer)
-                    break
+            with StopRequests() as stops:     # Ctrl-C and SIGTERM act between two steps, not inside a write
+                while True:
+                    at_end = master.step_index >= stop.n_steps
+                    if master.step_index % decimation == 0 or at_end:     # the last point always: run = analyze
+                        sampler.read()
+                        metrics.record(master.time_s)
+                        if writer:
+                            writer.write_point(master.time_s, sampler)
+                    if master.events:
+                        events += master.events
+                        if writer:
+                            writer.events(master.events)
+                        master.events.clear()
+                    if progress and master.step_index % PROGRESS_EVERY_STEPS == 0:
+                        progress(master.time_s)
+                    if at_end or (controller is not None and controller(master) and _logged_end(master, sampler,
+                                                                                                   metrics, writer)):
+                        break
+                    if stops.received is not None:
+                        raise KeyboardInterrupt
+                    try:
+                        master.step()
+                    except MasterError as error:
+                        if not _controller_takes(controller, master, error):
+                            raise
+                        last = MasterEvent(master.time_s, "error", error.component, str(error))
+                        events += [*master.events, last]
+                        _flush_events(writer, master, last)
+                        _logged_end(master, sampler, metrics, writer)
+                        break
             wall = time.perf_counter() - started
         except KeyboardInterrupt:
-            _flush_events(writer, master, MasterEvent(master.time_s, "interrupted", "master", "Ctrl-C"))
+            _flush_events(writer, master, MasterEvent(master.time_s, "interrupted", "master",
+                                                      "SIGTERM" if exit_code() == 143 else "Ctrl-C"))
             raise Interrupted(master.time_s, writer.path if writer else None) from None
         except Exception as error:
             _flush_events(writer, master, MasterEvent(master.time_s, "error", getattr(error, "component", "master"),

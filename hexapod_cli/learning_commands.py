@@ -108,7 +108,7 @@ def command_train(args: argparse.Namespace) -> int:
 
         result = train(scenario, args.episodes, args.workers, out, resume, progress=show,
                        backend=args.backend, address=args.address)
-    state = "interrupted (Ctrl-C): checkpoint" if result.interrupted else "done:"
+    state = "interrupted: checkpoint" if result.interrupted else "done:"
     console.print(f"{state} {result.final_checkpoint}; training log {out / 'training.mcap'}; "
                   f"{len(result.episodes)} episodes, {result.global_step} steps, {result.updates} updates in "
                   f"{result.wall_s:.0f} s")

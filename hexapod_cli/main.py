@@ -10,6 +10,7 @@ from pathlib import Path
 from rich.markup import escape
 
 from components.errors import HexapodError
+from cosim.interrupts import exit_code, raise_on_sigterm
 from cosim.versions import package_version
 from hexapod_cli import bench_commands, component_commands, learning_commands, run_commands
 from hexapod_cli.output import error_console
@@ -39,8 +40,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         root.print_help()
         return 2
+    raise_on_sigterm()                  # SIGTERM stops a command as Ctrl-C does (logs closed, checkpoints saved)
     try:
-        return handlers[args.command](args)
+        code = handlers[args.command](args)
+        return exit_code() if code == 130 else code      # 143 when SIGTERM stopped it
     except HexapodError as error:
         error_console.print(f"[red]error:[/] {escape(str(error))}")
         for note in getattr(error, "__notes__", []):
@@ -48,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         error_console.print("interrupted")
-        return 130
+        return exit_code()
     except Exception as error:  # noqa: BLE001 - the last line of defence: one line, never a raw traceback
         if args.debug:
             error_console.print_exception()

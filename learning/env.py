@@ -85,10 +85,12 @@ class HexapodEnv(gymnasium.Env):
 
     def __init__(self, scenario: str | Path | System, config: LearningConfig | None = None,
                  ignore_interrupts: bool = False, worker: int = 0) -> None:
-        """`ignore_interrupts`: a rollout worker process leaves Ctrl-C to the trainer; `worker`: its index."""
+        """`ignore_interrupts`: a rollout worker process leaves Ctrl-C and SIGTERM to the trainer (which stops
+        it after saving a checkpoint); `worker`: its index."""
         self.worker = worker
         if ignore_interrupts:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
         self.system = scenario if isinstance(scenario, System) else load_system(scenario)
         self.config = config or parse_learning(self.system.scenario)
         self.robot = instance_of_kind(self.system, "robot")

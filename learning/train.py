@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import signal
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -28,6 +26,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from cosim.interrupts import StopRequests
 from cosim.scenario import Scenario
 from learning.backends import LocalRollouts, Rollouts, make_env
 from learning.checkpoint import SUFFIX, Checkpoint, training_meta
@@ -85,11 +84,11 @@ class Trainer:
 
     def run(self, target_episodes: int, progress: Callable[[dict, int], None] | None = None) -> bool:
         """Step until `target_episodes` episodes are done; False if Ctrl-C stopped it first (state consistent)."""
-        with _StopFlag() as stop:
-            while len(self.state.episodes) < target_episodes and not stop.raised:
+        with StopRequests() as stop:      # Ctrl-C or SIGTERM: finish the round, save a checkpoint, stop
+            while len(self.state.episodes) < target_episodes and stop.received is None:
                 self._round(target_episodes, progress)
         self.state.wall_s = time.perf_counter() - self._started
-        return not stop.raised
+        return stop.received is None
 
     def _round(self, target: int, progress: Callable | None) -> None:
         """One step of every worker; the learner's updates run while the workers simulate."""
@@ -166,26 +165,6 @@ def env_entry(vectorised: dict, i: int) -> dict:
             item = value[i]
             entry[key] = item.item() if isinstance(item, np.generic) else item
     return entry
-
-
-class _StopFlag:
-    """Ctrl-C during training: finish the current round, save a checkpoint, stop."""
-
-    def __init__(self) -> None:
-        self.raised = False
-        self._previous = None
-
-    def __enter__(self) -> _StopFlag:
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
-        return self
-
-    def _handle(self, signum: int, frame: object) -> None:
-        self.raised = True
-
-    def __exit__(self, *exc: object) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
 
 
 def train(scenario: Scenario | None, episodes: int | None = None, workers: int | None = None,

@@ -4,6 +4,8 @@ log, `hexapod evaluate` / `analyze` / `sweep`, bad [learning] sections, Ctrl-C; 
 from __future__ import annotations
 
 import json
+import os
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -124,11 +126,11 @@ def test_our_ddpg_solves_pendulum():
     assert result["mean_return"] >= PENDULUM_TARGET_RETURN, result["returns"]
 
 
-def test_ctrl_c_during_training_saves_a_checkpoint_that_resumes(tmp_path, cpg_fmu_path, robot_fmu_path):
-    """`hexapod train` as a user stops it: Ctrl-C finishes the round, writes interrupted.safetensors and exits 130; the
-    checkpoint resumes and finishes."""
-    import os
-    import signal
+@pytest.mark.parametrize("stop_signal, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["ctrl-c", "sigterm"])
+def test_a_stopped_training_saves_a_checkpoint_that_resumes(tmp_path, cpg_fmu_path, robot_fmu_path, stop_signal,
+                                                           code):
+    """`hexapod train` as a user (or a job scheduler) stops it: Ctrl-C or SIGTERM finishes the round, writes
+    interrupted.safetensors and exits 130 or 143, leaving no unpacked FMU behind; the checkpoint resumes."""
     import subprocess
     import sys
     import time
@@ -136,18 +138,21 @@ def test_ctrl_c_during_training_saves_a_checkpoint_that_resumes(tmp_path, cpg_fm
     scenario = tmp_path / "short.toml"
     scenario.write_text(short_learning().text)
     out = tmp_path / "run"
+    temp = tmp_path / "tmp"
+    temp.mkdir()
 
     process = subprocess.Popen([sys.executable, "-m", "hexapod_cli", "train", str(scenario), "--episodes", "100000",
                                 "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               text=True, preexec_fn=interruptible)
+                               text=True, preexec_fn=interruptible, env={**os.environ, "TMPDIR": str(temp)})
     deadline = time.time() + 120
     while not list(out.glob("checkpoint-*.safetensors")) and time.time() < deadline and process.poll() is None:
         time.sleep(0.1)
     assert process.poll() is None, process.communicate()
-    os.kill(process.pid, signal.SIGINT)
+    os.kill(process.pid, stop_signal)
     stdout, stderr = process.communicate(timeout=120)
-    assert process.returncode == 130, stdout + stderr
+    assert process.returncode == code, stdout + stderr
     assert (out / "interrupted.safetensors").exists() and "Traceback" not in stderr
+    assert not [p for p in temp.iterdir() if p.name.startswith("fmu-")], "unpacked FMU folders left behind"
     done = Checkpoint.load(out / "interrupted.safetensors").episodes
     result = hexapod("train", str(scenario), "--resume", str(out / "interrupted.safetensors"),
                      "--episodes", str(len(done) + 1),

@@ -100,24 +100,31 @@ def test_analyze_reads_a_cut_off_log_up_to_its_last_chunk(tripod_log, tmp_path):
     assert "is cut off" in result.stderr
 
 
-def test_ctrl_c_leaves_a_finished_log(tmp_path, cpg_fmu_path, robot_fmu_path):
+@pytest.mark.parametrize("stop_signal, code, said", [(signal.SIGINT, 130, "Ctrl-C"), (signal.SIGTERM, 143, "SIGTERM")])
+def test_ctrl_c_and_sigterm_leave_a_finished_log_and_no_temp_folders(tmp_path, cpg_fmu_path, robot_fmu_path,
+                                                                    stop_signal, code, said):
     out = tmp_path / "interrupted.mcap"
+    temp = tmp_path / "tmp"                        # the run's own temp directory: its unpacked FMUs go there
+    temp.mkdir()
     # 600 s of walking: long enough that it is still running when the signal comes, however busy the machine
     process = subprocess.Popen([sys.executable, "-m", "hexapod_cli", "run", "scenarios/tripod_flat.toml",
                                 "--stop-time", "600", "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True, preexec_fn=interruptible)
+                               stderr=subprocess.PIPE, text=True, preexec_fn=interruptible,
+                               env={**os.environ, "TMPDIR": str(temp)})
     deadline = time.time() + 60
     while not (out.exists() and out.stat().st_size > 0) and time.time() < deadline:
         time.sleep(0.05)
     time.sleep(1.0)                 # well into the run (600 s take about 10 s of wall time on an idle machine)
     assert process.poll() is None, "the run ended before the signal"
-    os.kill(process.pid, signal.SIGINT)
+    assert list(temp.iterdir()), "the run unpacks its FMUs into TMPDIR"
+    os.kill(process.pid, stop_signal)
     _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 130, stderr
+    assert process.returncode == code, stderr
     assert "interrupted at t =" in stderr and "log closed" in stderr and "Traceback" not in stderr
     log = read_log(out)
     assert not log.truncated
-    assert log.events[-1]["kind"] == "interrupted"
+    assert (log.events[-1]["kind"], log.events[-1]["detail"]) == ("interrupted", said)
+    assert not list(temp.iterdir()), "unpacked FMU folders left behind"
 
 
 @pytest.mark.parametrize("args, message", [
