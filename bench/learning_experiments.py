@@ -75,7 +75,7 @@ def run_training(scenario: Scenario, out: Path, episodes: int) -> dict:
     from learning.train import train
 
     (out / f"{scenario.name}.toml").write_text(scenario.text)           # the variant, for the record
-    result = train(scenario, episodes=episodes, workers=1, out_dir=out / "train")
+    result = train(scenario, episodes=episodes, workers=1, out_dir=out / "train", force=True)   # a rerun replaces it
     return {"episodes": result.episodes, "wall_s": result.wall_s, "global_step": result.global_step}
 
 

@@ -30,6 +30,8 @@ def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[arg
     train.add_argument("--out", type=Path, metavar="DIR", help="training log and checkpoints (default runs/<name>)")
     train.add_argument("--resume", type=Path, metavar="CKPT", help="continue exactly where a checkpoint left off")
     train.add_argument("--json", type=Path, metavar="PATH", help="also write a summary as JSON")
+    train.add_argument("--force", action="store_true",
+                       help="write into a non-empty --out (without it a new training refuses to mix its files)")
     _backend_arguments(train, "the rollout workers")
 
     evaluate = commands.add_parser("evaluate", help="run a trained policy for one episode (run log, summary)",
@@ -107,7 +109,7 @@ def command_train(args: argparse.Namespace) -> int:
             bar.update(task, total=target, completed=record["episode"], last=last)
 
         result = train(scenario, args.episodes, args.workers, out, resume, progress=show,
-                       backend=args.backend, address=args.address)
+                       backend=args.backend, address=args.address, force=args.force)
     state = "interrupted: checkpoint" if result.interrupted else "done:"
     console.print(f"{state} {result.final_checkpoint}; training log {out / 'training.mcap'}; "
                   f"{len(result.episodes)} episodes, {result.global_step} steps, {result.updates} updates in "

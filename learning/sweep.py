@@ -8,6 +8,7 @@ phi_hk), 6 x 12 points.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import hashlib
@@ -25,6 +26,7 @@ from cosim.scenario import Scenario
 from cosim.system import System, resolve
 from learning.backends import process_start_method
 from learning.config import parse_learning
+from learning.output_dir import exclusive
 from learning.sweep_point import init_worker, run_point
 
 
@@ -86,33 +88,35 @@ def sweep(scenario: Scenario, axes: tuple[Axis, Axis], stop_s: float, workers: i
     header = {"scenario_sha256": hashlib.sha256(scenario.text.encode()).hexdigest(), "stop_s": stop_s,
               "fmus_sha256": {c.name: hashlib.sha256(c.fmu_path.read_bytes()).hexdigest() for c in system.components},
               "points": points}
-    writer = _Store(store, header, results) if store else None
-    todo = [i for i, result in enumerate(results) if result is None]
-    count = len(points) - len(todo)
-    if progress:
-        progress(count, len(points))
-
-    def arrived(i: int, result: dict) -> None:
-        nonlocal count
-        results[i] = result
-        count += 1
-        if writer:
-            writer.add(i, result)
+    # one sweep per store: two writing the same file would corrupt each other's points
+    with exclusive(store.parent, "sweep") if store else contextlib.nullcontext():
+        writer = _Store(store, header, results) if store else None
+        todo = [i for i, result in enumerate(results) if result is None]
+        count = len(points) - len(todo)
         if progress:
             progress(count, len(points))
 
-    if backend == "ray":
-        from learning.ray_backend import sweep_points
+        def arrived(i: int, result: dict) -> None:
+            nonlocal count
+            results[i] = result
+            count += 1
+            if writer:
+                writer.add(i, result)
+            if progress:
+                progress(count, len(points))
 
-        sweep_points(system, [points[i] for i in todo], stop_s, address,
-                     on_result=lambda j, result: arrived(todo[j], result))
-    elif todo:
-        run = functools.partial(run_point, stop_s=stop_s)
-        context = multiprocessing.get_context(process_start_method())
-        with context.Pool(workers, initializer=init_worker, initargs=(scenario,)) as pool:
-            for i, result in zip(todo, pool.imap(run, [points[i] for i in todo]), strict=True):
-                arrived(i, result)
-    return report(results, axes, stop_s)  # type: ignore[arg-type]
+        if backend == "ray":
+            from learning.ray_backend import sweep_points
+
+            sweep_points(system, [points[i] for i in todo], stop_s, address,
+                         on_result=lambda j, result: arrived(todo[j], result))
+        elif todo:
+            run = functools.partial(run_point, stop_s=stop_s)
+            context = multiprocessing.get_context(process_start_method())
+            with context.Pool(workers, initializer=init_worker, initargs=(scenario,)) as pool:
+                for i, result in zip(todo, pool.imap(run, [points[i] for i in todo]), strict=True):
+                    arrived(i, result)
+        return report(results, axes, stop_s)  # type: ignore[arg-type]
 
 
 class _Store:
@@ -125,9 +129,11 @@ class _Store:
             for line in lines[1:]:
                 try:
                     entry = json.loads(line)
-                except json.JSONDecodeError:        # a line cut off by the interruption
+                    index, result = entry["index"], entry["result"]
+                except (json.JSONDecodeError, KeyError, TypeError):   # a line cut off by the interruption
                     continue
-                results[entry["index"]] = entry["result"]
+                if isinstance(index, int) and 0 <= index < len(results) and isinstance(result, dict):
+                    results[index] = result
         else:
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(json.dumps(header) + "\n")

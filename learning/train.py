@@ -32,6 +32,7 @@ from learning.backends import LocalRollouts, Rollouts, make_env
 from learning.checkpoint import SUFFIX, Checkpoint, training_meta
 from learning.config import DdpgConfig, parse_learning
 from learning.ddpg import Ddpg
+from learning.output_dir import exclusive, require_fresh
 from learning.training_log import UPDATE_LOG_EVERY, TrainingLog
 
 
@@ -171,11 +172,13 @@ def train(scenario: Scenario | None, episodes: int | None = None, workers: int |
           out_dir: Path = Path("runs/train"), resume: Path | Checkpoint | None = None,
           progress: Callable[[dict, int], None] | None = None,
           rollouts_factory: Callable[[list[Callable[[], Any]]], Rollouts] | None = None,
-          backend: str = "local", address: str | None = None) -> TrainResult:
+          backend: str = "local", address: str | None = None, force: bool = False) -> TrainResult:
     """Train on a parsed scenario until `episodes` episodes are done (default: its [learning] episodes); the
-    training log, checkpoints and final.safetensors go to `out_dir`. With `resume` (a checkpoint or its file), the
-    checkpoint's own scenario and worker count are used (`scenario` may be None). `backend` "ray" puts the
-    rollout workers on Ray actors (learning/ray_backend.py; `address` joins an existing cluster)."""
+    training log, checkpoints and final.safetensors go to `out_dir`, which the training holds alone
+    (OutputInUseError if another holds it) and which must be empty unless resuming or `force`. With `resume` (a
+    checkpoint or its file), the checkpoint's own scenario and worker count are used (`scenario` may be None).
+    `backend` "ray" puts the rollout workers on Ray actors (learning/ray_backend.py; `address` joins an existing
+    cluster)."""
     from cosim.system import resolve
     from learning.evaluate import GreedyEvaluator
 
@@ -187,31 +190,33 @@ def train(scenario: Scenario | None, episodes: int | None = None, workers: int |
     config = parse_learning(scenario)
     k = checkpoint.workers if checkpoint else (workers or config.workers)
     target = episodes or config.episodes
-    torch.set_num_threads(1)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    meta = training_meta(scenario, config, k)
-    if backend == "ray":
-        from learning.ray_backend import RayRollouts
+    with exclusive(out_dir, "training"):          # one writer per folder, from before its first file
+        if checkpoint is None and not force:
+            require_fresh(out_dir)
+        torch.set_num_threads(1)
+        meta = training_meta(scenario, config, k)
+        if backend == "ray":
+            from learning.ray_backend import RayRollouts
 
-        rollouts = RayRollouts(resolve(scenario), k, address)
-    else:
-        env_fns = [functools.partial(make_env, scenario, i) for i in range(k)]
-        rollouts = (rollouts_factory or LocalRollouts)(env_fns)
-    try:
-        with contextlib.ExitStack() as stack, TrainingLog(out_dir / "training.mcap", meta) as log:
-            evaluator = GreedyEvaluator(resolve(scenario), config) if config.evaluate_every else None
-            if evaluator:
-                stack.callback(evaluator.close)
-            trainer = Trainer(rollouts, config.ddpg, scenario.seed, config.action_period_s, log,
-                              (out_dir, config.checkpoint_every), meta,
-                              (evaluator, config.evaluate_every) if evaluator else None)
-            if checkpoint is not None:
-                trainer.restore(checkpoint)
-            for record in trainer.state.episodes:         # a resumed log holds the whole history
-                log.episode(record["global_step"] * config.action_period_s, record)
-            finished = trainer.run(target, progress)
-            final = trainer.save(out_dir / (("final" if finished else "interrupted") + SUFFIX))
-    finally:
-        rollouts.close()
-    return TrainResult(out_dir, final, trainer.state.episodes, not finished, trainer.state.wall_s,
-                       trainer.state.global_step, trainer.learner.updates, trainer.learner)
+            rollouts = RayRollouts(resolve(scenario), k, address)
+        else:
+            env_fns = [functools.partial(make_env, scenario, i) for i in range(k)]
+            rollouts = (rollouts_factory or LocalRollouts)(env_fns)
+        try:
+            with contextlib.ExitStack() as stack, TrainingLog(out_dir / "training.mcap", meta) as log:
+                evaluator = GreedyEvaluator(resolve(scenario), config) if config.evaluate_every else None
+                if evaluator:
+                    stack.callback(evaluator.close)
+                trainer = Trainer(rollouts, config.ddpg, scenario.seed, config.action_period_s, log,
+                                  (out_dir, config.checkpoint_every), meta,
+                                  (evaluator, config.evaluate_every) if evaluator else None)
+                if checkpoint is not None:
+                    trainer.restore(checkpoint)
+                for record in trainer.state.episodes:         # a resumed log holds the whole history
+                    log.episode(record["global_step"] * config.action_period_s, record)
+                finished = trainer.run(target, progress)
+                final = trainer.save(out_dir / (("final" if finished else "interrupted") + SUFFIX))
+        finally:
+            rollouts.close()
+        return TrainResult(out_dir, final, trainer.state.episodes, not finished, trainer.state.wall_s,
+                           trainer.state.global_step, trainer.learner.updates, trainer.learner)
