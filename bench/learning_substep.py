@@ -185,14 +185,16 @@ def learning_scenarios() -> list[Path]:
 
 
 def study_inputs() -> dict[str, str]:
-    """What the study's numbers depend on: the FMUs' build tokens and each learning scenario's text (sha256), and
-    this module's source, so a test can tell a study made on other physics or other rules."""
+    """What the study's numbers depend on: the FMUs' sources, each learning scenario's text and this module's
+    source (sha256 each; no paths or compiler versions), so a test can tell a study made on other physics or
+    other rules."""
     import hashlib
 
     from components.cpg import fmu as cpg_fmu
+    from components.fmi3.build import source_digest
     from components.robot import fmu as robot_fmu
 
-    inputs = {"robot_fmu": robot_fmu.build().token, "cpg_fmu": cpg_fmu.build().token,
+    inputs = {"robot_fmu": source_digest(robot_fmu.spec()), "cpg_fmu": source_digest(cpg_fmu.spec()),
               "bench/learning_substep.py": hashlib.sha256(Path(__file__).read_bytes()).hexdigest()}
     for path in learning_scenarios():
         inputs[path.name] = hashlib.sha256(path.read_bytes()).hexdigest()

@@ -8,6 +8,7 @@ and `exit_code()` says 143 instead of 130."""
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import threading
 from collections.abc import Iterator
@@ -18,8 +19,9 @@ from types import FrameType
 def deferred_interrupts() -> Iterator[None]:
     """Inside the block, SIGINT is recorded instead of raised; KeyboardInterrupt follows on leaving it.
 
-    Only the main thread can install signal handlers; elsewhere the block runs unprotected."""
-    if threading.current_thread() is not threading.main_thread():
+    Only the main thread can install signal handlers; elsewhere (and in a worker process that leaves its signals
+    to its parent) the block runs unprotected."""
+    if not _handles_signals():
         yield
         return
     received: list[int] = []
@@ -47,6 +49,27 @@ _received: list[int] = []
 #: The StopRequests blocks entered, outermost first: only the outermost records (a run inside a training's round
 #: finishes, and the training stops after the round).
 _active: list[StopRequests] = []
+#: The process whose stop signals this module handles: the one that imported it (a forked child inherits this
+#: value and so handles none) unless it called `leave_signals_to_parent`.
+_owner_pid: int | None = os.getpid()
+
+
+def _handles_signals() -> bool:
+    return os.getpid() == _owner_pid and threading.current_thread() is threading.main_thread()
+
+
+def leave_signals_to_parent() -> None:
+    """In a worker process (a sweep point, a rollout worker): Ctrl-C ignored (the parent decides), SIGTERM (how a
+    pool stops its workers) exits at once through every `with` and `finally`, so unpacked FMUs are removed, and
+    no block of this module records either."""
+    global _owner_pid
+    _owner_pid = None
+
+    def leave(signum: int, frame: FrameType | None) -> None:
+        raise SystemExit(128 + signum)
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, leave)
 
 
 def _note(signum: int) -> None:
@@ -57,6 +80,7 @@ def _note(signum: int) -> None:
 
 def raise_on_sigterm() -> None:
     """From now on SIGTERM raises KeyboardInterrupt as Ctrl-C does (main thread; the command line calls it)."""
+    _received.clear()
 
     def stop(signum: int, frame: FrameType | None) -> None:
         _note(signum)
@@ -80,7 +104,7 @@ class StopRequests:
         self._previous: dict[int, object] = {}
 
     def __enter__(self) -> StopRequests:
-        if threading.current_thread() is threading.main_thread():
+        if _handles_signals():
             if not _active:
                 self._previous = {signum: signal.signal(signum, self._record) for signum in STOP_SIGNALS}
             _active.append(self)
@@ -92,8 +116,13 @@ class StopRequests:
             _note(signum)
 
     def __exit__(self, *exc: object) -> None:
-        if _active and _active[-1] is self:
-            _active.pop()
+        if self in _active:
+            _active.remove(self)
+        if self._previous and _active:          # left before a block it enclosed: hand the handlers to that one
+            _active[0]._previous, self._previous = self._previous, {}
+            for signum in STOP_SIGNALS:
+                signal.signal(signum, _active[0]._record)
+            return
         for signum, handler in self._previous.items():
             signal.signal(signum, handler)
         self._previous = {}

@@ -155,10 +155,13 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
                         _flush_events(writer, master, last)
                         _logged_end(master, sampler, metrics, writer)
                         break
+                if stops.received is not None:         # came during the last step: the run still stops on it
+                    raise KeyboardInterrupt
             wall = time.perf_counter() - started
         except KeyboardInterrupt:
-            _flush_events(writer, master, MasterEvent(master.time_s, "interrupted", "master",
-                                                      "SIGTERM" if exit_code() == 143 else "Ctrl-C"))
+            with deferred_interrupts():        # a second signal cannot cut the event's write
+                _flush_events(writer, master, MasterEvent(master.time_s, "interrupted", "master",
+                                                          "SIGTERM" if exit_code() == 143 else "Ctrl-C"))
             raise Interrupted(master.time_s, writer.path if writer else None) from None
         except Exception as error:
             _flush_events(writer, master, MasterEvent(master.time_s, "error", getattr(error, "component", "master"),

@@ -75,6 +75,11 @@ class Checkpoint:
             missing.append("meta")          # there, but not a table
         if missing:
             raise CheckpointError(str(path), f"a checkpoint without {', '.join(missing)}")
+        _check_meta(path, meta)
+        learner = payload["learner"]
+        if not isinstance(learner, dict) or not isinstance(learner.get("actor"), dict):
+            raise CheckpointError(str(path), "a checkpoint whose learner holds no actor")
+        _check_actor(path, learner["actor"])
         return cls(**{key: payload[key] for key in PAYLOAD_KEYS[1:]})
 
     def policy(self) -> Policy:
@@ -103,11 +108,10 @@ class Policy:
         if kind == CHECKPOINT_FORMAT:
             return Checkpoint.load(path).policy()
         actor, meta = payload.get("actor"), payload.get("meta")
-        if not isinstance(actor, dict) or not all(isinstance(v, torch.Tensor) for v in actor.values()) \
-                or "net.0.weight" not in actor:
-            raise CheckpointError(str(path), "a policy file without the actor's weights")
         if not isinstance(meta, dict) or any(not isinstance(meta.get(key), str) for key in META_KEYS):
             raise CheckpointError(str(path), f"a policy file without meta ({', '.join(META_KEYS)})")
+        _check_meta(path, meta)
+        _check_actor(path, actor)
         return cls(actor, meta)
 
     def scenario(self) -> Scenario:
@@ -129,13 +133,37 @@ class Policy:
         """A learner holding this actor (for acting greedily; its critic and buffer are fresh)."""
         from learning.ddpg import Ddpg
 
-        learner = Ddpg(self.n_observations, n_actions, config, 0)
         try:
+            learner = Ddpg(self.n_observations, n_actions, config, 0)
             learner.actor.load_state_dict(self.actor_state)
-        except RuntimeError as error:
+        except (RuntimeError, ValueError, TypeError, KeyError, MemoryError) as error:
             raise CheckpointError(self.meta.get("scenario_path", "?"), f"the stored actor does not fit the "
                                                                       f"scenario's actions ({error})") from None
         return learner
+
+
+#: The widest observation an actor may take (ours take 51): a larger stored weight is a crafted file.
+MAX_OBSERVATIONS = 4096
+
+
+def _check_meta(path: Path, meta: dict) -> None:
+    for key in ("seed", "workers"):
+        try:
+            int(meta[key])
+        except ValueError:
+            raise CheckpointError(str(path), f"meta.{key} = {meta[key]!r} is not an integer") from None
+    if not 1 <= int(meta["workers"]) <= 4096:
+        raise CheckpointError(str(path), f"meta.workers = {meta['workers']} is not a worker count")
+
+
+def _check_actor(path: Path, actor: object) -> None:
+    """The actor's state_dict: tensors, a 2-D float first weight of a sane width."""
+    if not isinstance(actor, dict) or not all(isinstance(v, torch.Tensor) for v in actor.values()):
+        raise CheckpointError(str(path), "the actor's weights are not a table of tensors")
+    weight = actor.get("net.0.weight")
+    if weight is None or weight.dim() != 2 or not weight.is_floating_point() \
+            or not 1 <= weight.shape[1] <= MAX_OBSERVATIONS or weight.shape[0] < 1:
+        raise CheckpointError(str(path), "the actor's first layer is not a 2-D float weight of a sane size")
 
 
 def policy_path(checkpoint_path: Path) -> Path:
@@ -154,9 +182,12 @@ def _write(path: Path, kind: str, payload: dict) -> None:
 
     document, tensors = encode(payload)
     partial = path.with_name(path.name + ".partial")
-    save_file(tensors, str(partial), metadata={"format": kind, "version": str(CHECKPOINT_VERSION),
-                                               "state": json.dumps(document)})
-    partial.replace(path)
+    try:
+        save_file(tensors, str(partial), metadata={"format": kind, "version": str(CHECKPOINT_VERSION),
+                                                   "state": json.dumps(document)})
+        partial.replace(path)
+    finally:
+        partial.unlink(missing_ok=True)
 
 
 def _read_either(path: Path) -> tuple[dict, str]:
@@ -167,9 +198,7 @@ def _read_either(path: Path) -> tuple[dict, str]:
 
     if not path.is_file():
         raise CheckpointError(str(path), "no such checkpoint" if path.exists() is False else "not a file")
-    with path.open("rb") as stream:
-        head = stream.read(4)
-    if head[:2] == b"PK" or head[:1] == b"\x80":
+    if not _looks_like_safetensors(path) and _looks_like_pickle(path):
         raise CheckpointError(str(path), "a pickled checkpoint (format 1, .pt): not loaded, since unpickling a "
                                          "file can run any code; train again to get a .safetensors checkpoint")
     try:
@@ -187,6 +216,22 @@ def _read_either(path: Path) -> tuple[dict, str]:
     if not isinstance(payload, dict) or payload.get("version") != CHECKPOINT_VERSION:
         raise CheckpointError(str(path), f"not a hexapod training checkpoint (version {CHECKPOINT_VERSION})")
     return payload, kind
+
+
+def _looks_like_safetensors(path: Path) -> bool:
+    """safetensors' layout: an 8-byte little-endian header length N, then N bytes of JSON starting with '{'."""
+    with path.open("rb") as stream:
+        head = stream.read(9)
+    if len(head) < 9:
+        return False
+    return 8 + int.from_bytes(head[:8], "little") <= path.stat().st_size and head[8:9] == b"{"
+
+
+def _looks_like_pickle(path: Path) -> bool:
+    """torch.save's zip archive, or a bare pickle of protocol 2 to 5."""
+    with path.open("rb") as stream:
+        head = stream.read(4)
+    return head == b"PK\x03\x04" or (head[:1] == b"\x80" and head[1:2] in (b"\x02", b"\x03", b"\x04", b"\x05"))
 
 
 def _read(path: Path, kind: str) -> dict:

@@ -26,6 +26,7 @@ import numpy as np
 from components.cpg.equations import CpgParameters, numeric_pattern
 from components.cpg.gaits import GAITS
 from components.errors import ScenarioError
+from cosim.interrupts import leave_signals_to_parent
 from cosim.master import Master, SystemState
 from cosim.system import System, load_system
 from learning.config import LearningConfig, parse_learning
@@ -89,8 +90,8 @@ class HexapodEnv(gymnasium.Env):
         it after saving a checkpoint); `worker`: its index."""
         self.worker = worker
         if ignore_interrupts:
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
-            signal.signal(signal.SIGTERM, signal.SIG_IGN)
+            leave_signals_to_parent()
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)      # the trainer stops its workers itself
         self.system = scenario if isinstance(scenario, System) else load_system(scenario)
         self.config = config or parse_learning(self.system.scenario)
         self.robot = instance_of_kind(self.system, "robot")

@@ -33,6 +33,8 @@ def exclusive(out_dir: Path, what: str) -> Iterator[Path]:
     except Timeout:
         raise OutputInUseError(f"{out_dir}: another training or sweep is writing there (it holds "
                                f"{out_dir / LOCK_NAME}); wait for it, or give this {what} another --out") from None
+    except OSError as error:
+        raise HexapodError(f"{out_dir / LOCK_NAME}: the {what}'s lock cannot be taken ({error.strerror})") from None
     try:
         yield out_dir
     finally:
@@ -44,7 +46,7 @@ def require_fresh(out_dir: Path) -> None:
     log and checkpoints with theirs."""
     if not out_dir.is_dir():
         return
-    found = sorted(p.name for p in out_dir.iterdir() if p.name != LOCK_NAME)
+    found = sorted(p.name for p in out_dir.iterdir() if not p.name.startswith(LOCK_NAME))
     if found:
         shown = ", ".join(found[:3]) + (", ..." if len(found) > 3 else "")
         raise HexapodError(f"{out_dir}: not empty ({shown}); a new training would mix its files with those: give "

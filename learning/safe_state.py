@@ -55,7 +55,7 @@ def encode(value: object) -> tuple[Any, dict[str, torch.Tensor]]:
         if isinstance(item, np.ndarray):
             if item.dtype == object:
                 raise TypeError(f"{path}: an object array cannot be stored as data")
-            return {"$array": store(torch.from_numpy(np.ascontiguousarray(item)))}
+            return {"$array": store(torch.from_numpy(item.copy(order="C")))}      # (keeps a 0-d array 0-d)
         if isinstance(item, torch.Tensor):
             return {"$tensor": store(item)}
         if isinstance(item, bytes | bytearray):
@@ -81,10 +81,14 @@ def encode(value: object) -> tuple[Any, dict[str, torch.Tensor]]:
 def decode(document: Any, tensor: Any) -> object:  # noqa: ANN401 - a JSON value in, any state out
     """The value `encode` made; `tensor(name)` returns a stored tensor. UnsafeStateError for anything else."""
     allowed = allowed_dataclasses()
+    used: set[str] = set()
 
     def fetch(name: object) -> torch.Tensor:
         if not isinstance(name, str):
             raise UnsafeStateError(f"a tensor reference {name!r} is not a name")
+        if name in used:                # each stored tensor once: a name repeated would multiply the memory
+            raise UnsafeStateError(f"the tensor '{name}' is referenced twice")
+        used.add(name)
         try:
             return tensor(name)
         except Exception:  # noqa: BLE001 - safetensors raises its own kinds for a missing name
@@ -113,12 +117,12 @@ def decode(document: Any, tensor: Any) -> object:  # noqa: ANN401 - a JSON value
         if tag == "$array":
             return fetch(body).numpy().copy()
         if tag == "$bytes":
-            return fetch(body).numpy().tobytes()
+            raw = fetch(body)
+            if raw.dtype != torch.uint8 or raw.dim() != 1:
+                raise UnsafeStateError("$bytes names a tensor that is not 1-D uint8")
+            return raw.numpy().tobytes()
         if tag == "$scalar":
-            try:
-                return np.dtype(body).type(item["value"])
-            except (TypeError, KeyError) as error:
-                raise UnsafeStateError(f"a bad scalar ({error})") from None
+            return _scalar(body, item.get("value"))
         cls = allowed.get(body) if isinstance(body, str) else None
         if cls is None:
             raise UnsafeStateError(f"the class {body!r} is not one a checkpoint may hold")
@@ -129,6 +133,17 @@ def decode(document: Any, tensor: Any) -> object:  # noqa: ANN401 - a JSON value
         return cls(**{k: walk(v) for k, v in fields.items()})
 
     return walk(document)
+
+
+def _scalar(dtype: object, value: object) -> np.generic:
+    """A numpy number: bool, integer or float dtypes only (no object, bytes or void: those build other things)."""
+    try:
+        kind = np.dtype(dtype).kind if isinstance(dtype, str) else None
+        if kind not in ("b", "i", "u", "f") or not isinstance(value, bool | int | float):
+            raise UnsafeStateError(f"a scalar of dtype {dtype!r}: only numbers are stored")
+        return np.dtype(dtype).type(value)
+    except (TypeError, ValueError, OverflowError) as error:
+        raise UnsafeStateError(f"a bad scalar ({error})") from None
 
 
 def _list(body: object, tag: str) -> list:

@@ -16,8 +16,11 @@ _WORKER_SYSTEM: System | None = None
 
 
 def init_worker(scenario: Scenario) -> None:
-    """A local worker process's system, resolved once."""
+    """A local worker process's system, resolved once; its Ctrl-C and SIGTERM are the parent's to handle."""
     global _WORKER_SYSTEM
+    from cosim.interrupts import leave_signals_to_parent
+
+    leave_signals_to_parent()
     _WORKER_SYSTEM = resolve(scenario)
 
 

@@ -118,6 +118,18 @@ def build_token(spec: ModelSpec, generated: Mapping[str, str], files: Mapping[st
     return "{" + str(uuid.UUID(bytes=digest.digest()[:16])) + "}"
 
 
+def source_digest(spec: ModelSpec) -> str:
+    """sha256 of what an FMU computes from: its generated and hand-written sources and its variables; unlike the
+    token, free of paths and compiler versions (the same on every machine that builds the same sources)."""
+    generated, files = _inputs(spec)
+    digest = hashlib.sha256(repr(spec.numbered_variables()).encode())
+    for name in sorted(generated):
+        digest.update(name.encode() + generated[name].encode())
+    for name in sorted(files):
+        digest.update(Path(name).name.encode() + files[name])
+    return digest.hexdigest()
+
+
 def cached_token(fmu_path: Path) -> str | None:
     """The instantiationToken of an existing FMU, or None if there is no readable one."""
     if not fmu_path.is_file():

@@ -140,6 +140,9 @@ class FmuInstance:
             # fmpy raises a bare Exception when the library is missing or the FMU returns NULL
             detail = [*self.messages, str(error)] if not self.messages else list(self.messages)
             raise FmuCallError(self.name, "fmi3InstantiateCoSimulation", 3, None, detail) from None
+        except BaseException:           # Ctrl-C or SIGTERM while unpacking: the folder goes too
+            self._release()
+            raise
         self.time_s = 0.0
         self._buffers: dict[str, _Buffer] = {}
         self._snapshot = fmi3FMUState()

@@ -103,6 +103,32 @@ def test_sweep_on_a_2_by_2_grid(tmp_path, cpg_fmu_path, robot_fmu_path):
     assert data["best"]["action"] == {"cpg.mu": 2.0, "cpg.phi_hk": pytest.approx(np.pi / 2)}
 
 
+@pytest.mark.parametrize("stop_signal, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["ctrl-c", "sigterm"])
+def test_a_stopped_sweep_ends_and_leaves_no_unpacked_fmus(tmp_path, cpg_fmu_path, robot_fmu_path, stop_signal, code):
+    """A sweep's pool stopped by Ctrl-C or SIGTERM: the command ends (a worker that kept its signal to itself hung
+    the pool's shutdown) with 130 or 143, and neither it nor its workers leave an unpacked FMU behind."""
+    import subprocess
+    import sys
+    import time
+
+    temp = tmp_path / "tmp"
+    temp.mkdir()
+    process = subprocess.Popen([sys.executable, "-m", "hexapod_cli", "sweep", str(LEARN_FLAT), "--mu", "1:2:2",
+                                "--phase=-90:90:2", "--stop-time", "3600", "--workers", "2", "--out",
+                                str(tmp_path / "sweep")], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, preexec_fn=interruptible, env={**os.environ, "TMPDIR": str(temp)})
+    deadline = time.time() + 120                   # until the workers have unpacked their FMUs and run
+    while len([p for p in temp.iterdir() if p.name.startswith("fmu-")]) < 2 and time.time() < deadline:
+        time.sleep(0.1)
+    time.sleep(2.0)
+    assert process.poll() is None, process.communicate()
+    os.kill(process.pid, stop_signal)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == code, stderr
+    assert "Traceback" not in stderr
+    assert not [p for p in temp.iterdir() if p.name.startswith("fmu-")], "unpacked FMU folders left behind"
+
+
 def test_bad_learning_sections_are_named(tmp_path):
     base = load_scenario(LEARN_FLAT)
     actions = [dict(base.learning["actions"][0], input="cpx.mu"), base.learning["actions"][1]]

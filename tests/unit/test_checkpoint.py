@@ -71,6 +71,18 @@ def test_a_policy_file_is_written_beside_and_holds_what_evaluate_needs(tmp_path)
         Checkpoint.load(beside)
 
 
+def test_genuine_files_of_every_header_length_load(tmp_path):
+    """safetensors' first 8 bytes are the header's length; one whose low byte is 0x80 (a pickle's first byte) is
+    still ours: the layout is checked before any pickle signature."""
+    checkpoint, lows = _checkpoint(), set()
+    for extra in range(0, 520, 8):                 # the header grows by 8 bytes a step: every low byte comes by
+        checkpoint.meta = {**checkpoint.meta, "scenario_text": load_scenario(LEARN_FLAT).text + " " * extra}
+        saved = checkpoint.save(tmp_path / f"c{extra}.safetensors")
+        lows.add(saved.read_bytes()[0])
+        assert Policy.load(policy_path(saved)).n_observations == 51
+    assert 0x80 in lows
+
+
 def test_a_pickled_checkpoint_is_refused_without_running_it(tmp_path):
     """A format-1 style .pt whose unpickling would create a file: refused, and the file is never created."""
     marker = tmp_path / "pwned"
@@ -102,6 +114,10 @@ def _crafted(path, document, tensors=None, **metadata) -> None:
     ({"version": CHECKPOINT_VERSION, "x": {"$eval": "1"}}, "unknown tag"),
     ({"version": CHECKPOINT_VERSION, "x": {"$tensor": "missing"}}, "no stored tensor"),
     ({"version": CHECKPOINT_VERSION, "x": {"$dataclass": "Reading", "fields": {"time_s": 1.0}}}, "needs exactly"),
+    ({"version": CHECKPOINT_VERSION, "x": {"$scalar": "V", "value": 2**31 - 1}}, "only numbers are stored"),
+    ({"version": CHECKPOINT_VERSION, "x": {"$scalar": "O", "value": 1}}, "only numbers are stored"),
+    ({"version": CHECKPOINT_VERSION, "x": [{"$tensor": "0"}, {"$tensor": "0"}]}, "referenced twice"),
+    ({"version": CHECKPOINT_VERSION, "x": {"$bytes": "0"}}, "not 1-D uint8"),
 ])
 def test_a_crafted_document_builds_nothing_it_should_not(tmp_path, document, message):
     path = tmp_path / "crafted.safetensors"
@@ -110,12 +126,33 @@ def test_a_crafted_document_builds_nothing_it_should_not(tmp_path, document, mes
         Checkpoint.load(path)
 
 
+@pytest.mark.parametrize("change, message", [
+    (lambda c: c.meta.update(workers="abc"), "meta.workers = 'abc' is not an integer"),
+    (lambda c: c.learner["actor"].update({"net.0.weight": torch.zeros(10)}), "not a 2-D float weight"),
+    (lambda c: c.learner["actor"].update({"net.0.weight": torch.zeros(0, 10**6)}), "not a 2-D float weight"),
+    (lambda c: setattr(c, "learner", {"critic": {}}), "holds no actor"),
+])
+def test_a_checkpoint_with_wrong_contents_is_named(tmp_path, change, message):
+    checkpoint = _checkpoint()
+    change(checkpoint)
+    path = checkpoint.save(tmp_path / "c.safetensors") if "actor" in checkpoint.learner else None
+    if path is None:
+        from learning.checkpoint import _write
+
+        path = tmp_path / "c.safetensors"
+        _write(path, CHECKPOINT_FORMAT, {"version": CHECKPOINT_VERSION, **{k: getattr(checkpoint, k) for k in (
+            "learner", "global_step", "episodes", "obs", "returns", "env_states", "meta", "wall_s")}})
+    with pytest.raises(CheckpointError, match=message):
+        Checkpoint.load(path)
+
+
 def test_only_data_can_be_encoded():
     with pytest.raises(TypeError, match=r"state\.x: a SystemState cannot be stored"):
         encode({"x": SystemState(1, {})})
-    document, tensors = encode({"a": (1, 2.5, None), 3: np.float32(1.5), "$odd": [b"\x07"]})
-    assert decode(json.loads(json.dumps(document)), tensors.__getitem__) == {"a": (1, 2.5, None), 3: np.float32(1.5),
-                                                                             "$odd": [b"\x07"]}
+    document, tensors = encode({"a": (1, 2.5, None), 3: np.float32(1.5), "$odd": [b"\x07"], "z": np.array(2.0)})
+    decoded = decode(json.loads(json.dumps(document)), tensors.__getitem__)
+    assert decoded.pop("z").shape == ()                                           # a 0-d array stays 0-d
+    assert decoded == {"a": (1, 2.5, None), 3: np.float32(1.5), "$odd": [b"\x07"]}
 
 
 @pytest.mark.parametrize("content, message", [

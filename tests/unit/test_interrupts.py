@@ -15,6 +15,7 @@ from cosim import interrupts
 def _restore_handlers():
     saved = {s: signal.getsignal(s) for s in interrupts.STOP_SIGNALS}
     received = list(interrupts._received)
+    interrupts._received.clear()
     yield
     for s, handler in saved.items():
         signal.signal(s, handler)
@@ -47,3 +48,23 @@ def test_outside_a_block_sigterm_raises_like_ctrl_c():
         signal.pthread_sigmask(signal.SIG_SETMASK, [])     # a bytecode boundary for the handler to run at
     with pytest.raises(KeyboardInterrupt), interrupts.deferred_interrupts():
         os.kill(os.getpid(), signal.SIGTERM)               # held until the section ends, then raised
+
+
+def test_blocks_left_out_of_order_leave_no_stale_recorder():
+    first, second = interrupts.StopRequests(), interrupts.StopRequests()
+    first.__enter__()
+    second.__enter__()
+    first.__exit__()                                       # the outer one leaves first: the inner one records now
+    os.kill(os.getpid(), signal.SIGINT)
+    assert second.received == signal.SIGINT
+    second.__exit__()
+    assert not interrupts._active
+    with interrupts.StopRequests() as fresh:               # a new block installs its handlers again
+        os.kill(os.getpid(), signal.SIGTERM)
+        assert fresh.received == signal.SIGTERM
+
+
+def test_a_worker_process_leaves_its_signals_to_the_parent(monkeypatch):
+    monkeypatch.setattr(interrupts, "_owner_pid", None)    # what leave_signals_to_parent and a forked child get
+    with interrupts.StopRequests() as stops:
+        assert signal.getsignal(signal.SIGTERM) is not stops._record and stops.received is None
