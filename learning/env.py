@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import math
+import multiprocessing
 import signal
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -89,9 +90,11 @@ class HexapodEnv(gymnasium.Env):
         """`ignore_interrupts`: a rollout worker process leaves Ctrl-C and SIGTERM to the trainer (which stops
         it after saving a checkpoint); `worker`: its index."""
         self.worker = worker
-        if ignore_interrupts:
+        if ignore_interrupts and multiprocessing.parent_process() is not None:
+            # a rollout worker process (not the trainer's own process, where gymnasium builds one env to read
+            # the spaces): Ctrl-C and SIGTERM are the trainer's, which stops its workers itself
             leave_signals_to_parent()
-            signal.signal(signal.SIGTERM, signal.SIG_IGN)      # the trainer stops its workers itself
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
         self.system = scenario if isinstance(scenario, System) else load_system(scenario)
         self.config = config or parse_learning(self.system.scenario)
         self.robot = instance_of_kind(self.system, "robot")
