@@ -197,7 +197,7 @@ def _read_either(path: Path) -> tuple[dict, str]:
     from learning.safe_state import decode
 
     if not path.is_file():
-        raise CheckpointError(str(path), "no such checkpoint" if path.exists() is False else "not a file")
+        raise CheckpointError(str(path), "not a file" if path.exists() else "no such checkpoint")
     if not _looks_like_safetensors(path) and _looks_like_pickle(path):
         raise CheckpointError(str(path), "a pickled checkpoint (format 1, .pt): not loaded, since unpickling a "
                                          "file can run any code; train again to get a .safetensors checkpoint")
