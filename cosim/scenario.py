@@ -365,6 +365,10 @@ def parse_scenario(text: str, path: str = "<scenario>") -> Scenario:
         raise root.error("components", "needs at least one component")
     connections = _connections(root, {c.name for c in components})
     logging = _logging(root.table("logging"))
+    if logging.enabled and experiment.start_s < 0:
+        raise ScenarioError(path, "experiment.start", f"is {experiment.start_s} s, but a logged run must start at "
+                                                      "or after 0 s (MCAP log times are unsigned nanoseconds); "
+                                                      "start at 0 or set [logging] enabled = false")
     learning = root.take("learning", dict, {})
     root.done()
     return Scenario(name, Path(path), text, description, seed, experiment, tuple(components), tuple(connections),

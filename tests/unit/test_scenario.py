@@ -45,6 +45,8 @@ MISTAKES = [
      "connections[0].from"),
     ("bad index", _edit('from = "cpg.q_ref"', 'from = "cpg.q_ref[x]"'), "the index must be a non-negative integer",
      "connections[0].from"),
+    ("logged negative start", _edit("stop = 1.0", "start = -1.0\nstop = 1.0"),
+     "a logged run must start at or after 0 s", "experiment.start"),
     ("zero decimation", VALID + "\n[logging]\ndecimation = 0\n", "must be from 1 to 1e+08", "logging.decimation"),
 ]
 
@@ -60,3 +62,9 @@ def test_parse_mistakes_are_named(case, text, message, key):
 def test_missing_file_is_named(tmp_path):
     with pytest.raises(ScenarioError, match="no such file"):
         load_scenario(tmp_path / "nowhere.toml")
+
+
+def test_an_unlogged_run_may_start_before_zero():
+    """FMI allows any start time; only the MCAP log's unsigned time stamps need t >= 0."""
+    text = _edit("stop = 1.0", "start = -1.0\nstop = 1.0") + "\n[logging]\nenabled = false\n"
+    assert parse_scenario(text, "ok.toml").experiment.start_s == -1.0
