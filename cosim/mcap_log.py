@@ -73,7 +73,8 @@ class McapLog:
         compression = {"lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD,
                        "none": CompressionType.NONE}[config.compression]
         try:
-            self._writer = Writer(self._file, chunk_size=CHUNK_SIZE_BYTES, compression=compression)
+            self._writer = Writer(self._file, chunk_size=CHUNK_SIZE_BYTES, compression=compression,
+                                  enable_data_crcs=True)
             self._writer.start(profile="", library=f"hexapod-cosim {package_version()}")
             self._metadata(system, algorithm, step_s)
             wanted = set(config.channels) if config.channels is not None else None

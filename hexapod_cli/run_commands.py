@@ -90,9 +90,8 @@ def command_analyze(args: argparse.Namespace) -> int:
         return _analyze_training(args)
     logs = [read_log(path) for path in args.logs]
     for log in logs:
-        if log.truncated:
-            error_console.print(f"[yellow]warning:[/] {log.path} is cut off (no footer); read up to its last "
-                                "complete chunk")
+        for warning in log.warnings():
+            error_console.print(f"[yellow]warning:[/] {escape(warning)}")
     metrics = []
     for log in logs:
         found, warnings = log_metrics(log)
@@ -105,6 +104,7 @@ def command_analyze(args: argparse.Namespace) -> int:
         raise HexapodError(f"{args.logs[0]}: nothing to analyze (no channels of a known component or FMU outputs)")
     if args.json:
         print(json.dumps({"logs": [{"path": str(log.path), "scenario": log.scenario_name, "truncated": log.truncated,
+                                    "damage": log.damage,
                                     "metrics": next(iter(m.values())).as_dict() if m else None,
                                     "components": {name: r.as_dict() for name, r in m.items()}}
                                    for log, m in zip(logs, metrics, strict=True)],
@@ -124,16 +124,10 @@ def command_analyze(args: argparse.Namespace) -> int:
 
 
 def _is_training_log(path: Path) -> bool:
-    """Whether the file is a log of `hexapod train` (its metadata, from the summary: no full read)."""
-    from mcap.reader import make_reader
+    """Whether the file is a log of `hexapod train`: its metadata record, read before the first chunk."""
+    from learning.training_log import is_training_log
 
-    if not path.is_file():
-        return False
-    try:
-        with path.open("rb") as stream:
-            return any(record.name == "training" for record in make_reader(stream).iter_metadata())
-    except Exception:  # noqa: BLE001 - a cut-off or foreign file is read as a run log, which reports it
-        return False
+    return is_training_log(path)
 
 
 def _analyze_training(args: argparse.Namespace) -> int:
@@ -143,7 +137,10 @@ def _analyze_training(args: argparse.Namespace) -> int:
 
     if len(args.logs) != 1:
         raise HexapodError("hexapod analyze takes one training log at a time")
-    metadata, episodes, _ = read_training_log(args.logs[0])
+    log = read_training_log(args.logs[0])
+    for warning in log.warnings:
+        error_console.print(f"[yellow]warning:[/] {escape(warning)}")
+    metadata, episodes = log.metadata, log.episodes
     if not episodes:
         raise HexapodError(f"{args.logs[0]}: a training log without episodes")
     out = args.out or args.logs[0].with_name(args.logs[0].stem + "-analysis")
@@ -152,7 +149,8 @@ def _analyze_training(args: argparse.Namespace) -> int:
     returns = [e["return"] for e in episodes]
     if args.json:
         print(json.dumps({"log": str(args.logs[0]), "episodes": len(episodes), "last_return": returns[-1],
-                          "best_return": max(returns), "plots": [str(plot)]}, indent=2))
+                          "best_return": max(returns), "plots": [str(plot)],
+                          "warnings": log.warnings}, indent=2))
         return 0
     console.print(f"{len(episodes)} episodes: return {returns[0]:.1f} (first) .. {returns[-1]:.1f} (last), best "
                   f"{max(returns):.1f}; plot: {plot}")

@@ -10,17 +10,25 @@ Metadata "training" holds the scenario text, the seed, the workers and the [lear
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import orjson
+from mcap.records import Channel, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
 
+from components.errors import LogError
 from cosim.interrupts import deferred_interrupts
 from cosim.mcap_log import git_revision, ns
+from cosim.mcap_scan import McapScan
 from cosim.versions import package_version
 
 UPDATE_LOG_EVERY = 100
 TRAINING_METADATA = "training"
+EPISODE_TOPIC, UPDATE_TOPIC = "/training/episode", "/training/update"
+#: Small chunks, each written through to the file when it closes: a killed training (SIGKILL) loses at
+#: most the last few episodes (an episode record is about 500 bytes of JSON).
+CHUNK_SIZE_BYTES = 2048
 
 EPISODE_SCHEMA = {
     "type": "object", "title": "hexapod.training_episode", "additionalProperties": False,
@@ -60,11 +68,12 @@ class TrainingLog:
         with deferred_interrupts():
             self.path = path
             self._file = path.open("wb")
-            self._writer = Writer(self._file, compression=CompressionType.LZ4)
+            self._writer = Writer(self._file, chunk_size=CHUNK_SIZE_BYTES, compression=CompressionType.LZ4,
+                                  enable_data_crcs=True)
             self._writer.start(profile="", library=f"hexapod-cosim {package_version()}")
             self._writer.add_metadata(TRAINING_METADATA, {**metadata, "git_revision": git_revision()})
-            self._episode = self._channel("/training/episode", EPISODE_SCHEMA)
-            self._update = self._channel("/training/update", UPDATE_SCHEMA)
+            self._episode = self._channel(EPISODE_TOPIC, EPISODE_SCHEMA)
+            self._update = self._channel(UPDATE_TOPIC, UPDATE_SCHEMA)
         self._sequence = 0
         self._closed = False
 
@@ -77,6 +86,7 @@ class TrainingLog:
         self._writer.add_message(channel, stamp, orjson.dumps(message, option=orjson.OPT_SERIALIZE_NUMPY), stamp,
                                  self._sequence)
         self._sequence += 1
+        self._file.flush()      # a chunk the writer just closed reaches the file (a no-op otherwise): SIGKILL-safe
 
     def episode(self, time_s: float, record: dict) -> None:
         self._write(self._episode, time_s, record)
@@ -101,16 +111,54 @@ class TrainingLog:
         self.close()
 
 
-def read_training_log(path: Path) -> tuple[dict[str, str], list[dict], list[dict]]:
-    """(metadata, episode records, update records) of a training log."""
-    from mcap.reader import make_reader
+@dataclass
+class TrainingLogData:
+    metadata: dict[str, str]
+    episodes: list[dict]
+    updates: list[dict]
+    warnings: list[str]      #: a cut-off end, damaged chunks (what was skipped)
 
-    episodes, updates = [], []
-    with path.open("rb") as stream:
-        reader = make_reader(stream)
-        metadata = next((dict(m.metadata) for m in reader.iter_metadata() if m.name == TRAINING_METADATA), {})
-        stream.seek(0)
-        for _, channel, message in make_reader(stream).iter_messages():
-            record = json.loads(message.data)
-            (episodes if channel.topic == "/training/episode" else updates).append(record)
-    return metadata, episodes, updates
+
+def is_training_log(path: Path) -> bool:
+    """Whether `path` is a training log: its "training" metadata, written before the first chunk, so a
+    cut-off or damaged log is still recognised (only the first records are read)."""
+    if not path.is_file():
+        return False
+    try:
+        for record in McapScan(path).records():
+            if isinstance(record, Metadata):
+                return record.name == TRAINING_METADATA
+            if isinstance(record, (Message, Channel, Schema)):
+                return False
+    except LogError:
+        return False
+    return False
+
+
+def read_training_log(path: Path) -> TrainingLogData:
+    """Every sound episode and update record of a training log, also of one cut off or damaged."""
+    data = TrainingLogData({}, [], [], [])
+    topics: dict[int, str] = {}
+    skipped = 0
+    scan = McapScan(path)
+    for record in scan.records():
+        if isinstance(record, Metadata) and record.name == TRAINING_METADATA:
+            data.metadata = dict(record.metadata)
+        elif isinstance(record, Channel):
+            topics[record.id] = record.topic
+        elif isinstance(record, Message) and topics.get(record.channel_id) in (EPISODE_TOPIC, UPDATE_TOPIC):
+            try:
+                message = json.loads(record.data)
+            except ValueError:
+                message = None
+            if not isinstance(message, dict):
+                skipped += 1
+                continue
+            (data.episodes if topics[record.channel_id] == EPISODE_TOPIC else data.updates).append(message)
+    if not scan.complete:
+        data.warnings.append(f"{path} is cut off or its end is damaged (a training that was killed?); read up to "
+                             "its last sound chunk")
+    data.warnings += [f"{path}: {damage}" for damage in scan.damage]
+    if skipped:
+        data.warnings.append(f"{path}: {skipped} message(s) are not JSON objects; skipped")
+    return data

@@ -55,7 +55,7 @@ def test_two_workers_train_and_are_reproducible(tmp_path, cpg_fmu_path, robot_fm
     assert _curve(runs[0].episodes) == _curve(runs[1].episodes)
     from learning.training_log import read_training_log
 
-    _, _, updates = read_training_log(tmp_path / "0" / "training.mcap")
+    updates = read_training_log(tmp_path / "0" / "training.mcap").updates
     # a round makes updates_per_step (10) x workers (2) updates while the workers act on the weights before them
     assert updates and {u["staleness_updates"] for u in updates} == {20}
 
@@ -64,8 +64,9 @@ def test_the_training_log_holds_every_episode(four_episodes):
     from learning.training_log import read_training_log
 
     result, out = four_episodes
-    metadata, episodes, _ = read_training_log(out / "training.mcap")
-    assert [e["episode"] for e in episodes] == [1, 2, 3, 4] and metadata["workers"] == "1"
+    log = read_training_log(out / "training.mcap")
+    metadata, episodes = log.metadata, log.episodes
+    assert [e["episode"] for e in episodes] == [1, 2, 3, 4] and metadata["workers"] == "1" and not log.warnings
     assert episodes[-1]["return"] == pytest.approx(result.episodes[-1]["return"])
 
 

@@ -100,6 +100,23 @@ def test_analyze_reads_a_cut_off_log_up_to_its_last_chunk(tripod_log, tmp_path):
     assert "is cut off" in result.stderr
 
 
+def test_analyze_skips_a_damaged_chunk_reads_the_rest_and_says_so(tripod_log, tmp_path):
+    """Issue 19 row 3: one changed byte in the middle of the log (before: analysed as if sound)."""
+    data = bytearray(tripod_log.read_bytes())
+    data[len(data) // 2] ^= 0x20
+    damaged = tmp_path / "damaged.mcap"
+    damaged.write_bytes(bytes(data))
+    sound, log = read_log(tripod_log), read_log(damaged)
+    assert log.damage and not sound.damage
+    times, sound_times = log.series["/robot/base"].times_s, sound.series["/robot/base"].times_s
+    assert 0 < len(sound_times) - len(times) < len(sound_times) // 4 and set(times) <= set(sound_times)
+    assert times[-1] == sound_times[-1]                  # the chunks after the damage are read
+    result = hexapod("analyze", str(damaged), "--json", "--out", str(tmp_path / "plots"))
+    assert result.returncode == 0, result.stderr
+    assert "warning:" in result.stderr and ("fails its CRC" in result.stderr or "does not decompress" in result.stderr)
+    assert json.loads(result.stdout)["logs"][0]["damage"] == log.damage
+
+
 @pytest.mark.parametrize("stop_signal, code, said", [(signal.SIGINT, 130, "Ctrl-C"), (signal.SIGTERM, 143, "SIGTERM")])
 def test_ctrl_c_and_sigterm_leave_a_finished_log_and_no_temp_folders(tmp_path, cpg_fmu_path, robot_fmu_path,
                                                                     stop_signal, code, said):

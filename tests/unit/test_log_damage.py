@@ -1,0 +1,172 @@
+"""Damaged MCAP files: every changed byte is detected, a damaged chunk is skipped and the rest read,
+a cut-off end is reported, and nothing is ever reported that was not written (cosim/mcap_scan.py).
+
+The files are written here by mcap's Writer with the settings of our logs (small chunks, chunk and
+data-section CRCs); tests/fmu/test_log_damage.py does the same on a real run's log."""
+
+from __future__ import annotations
+
+import json
+import struct
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from mcap.records import Message, Metadata
+from mcap.writer import CompressionType, Writer
+
+from components.errors import LogError
+from cosim.mcap_scan import MAGIC, McapScan
+
+MESSAGES = 120
+
+
+def write_log(path: Path, compression: CompressionType = CompressionType.LZ4, data_crcs: bool = True) -> Path:
+    """A log of MESSAGES messages {"i": i} in chunks of about 10 messages, with metadata and an attachment."""
+    with path.open("wb") as file:
+        writer = Writer(file, chunk_size=256, compression=compression, enable_data_crcs=data_crcs)
+        writer.start()
+        writer.add_metadata("scenario", {"name": "damage", "text": "x = 1"})
+        writer.add_attachment(0, 0, "robot.urdf", "text/xml", b"<robot/>" * 20)
+        channel = writer.register_channel("/robot/base", "json",
+                                          writer.register_schema("hexapod.base", "jsonschema", b"{}"))
+        for i in range(MESSAGES):
+            writer.add_message(channel, i * 10**7, json.dumps({"i": i}).encode(), i * 10**7, i)
+        writer.finish()
+    return path
+
+
+def scan(data: bytes, tmp_path: Path) -> tuple[McapScan, list[tuple[int, int]]]:
+    """(the scan, the (log_time, i) of every message it yielded) of `data` written to a file."""
+    path = tmp_path / "damaged.mcap"
+    path.write_bytes(data)
+    result = McapScan(path)
+    found = [(r.log_time, json.loads(r.data)["i"]) for r in result.records() if isinstance(r, Message)]
+    return result, found
+
+
+WRITTEN = {(i * 10**7, i) for i in range(MESSAGES)}
+
+
+@pytest.fixture(scope="module")
+def sound(tmp_path_factory: pytest.TempPathFactory) -> bytes:
+    return write_log(tmp_path_factory.mktemp("logs") / "sound.mcap").read_bytes()
+
+
+def test_a_sound_log_reads_whole_and_complete(sound, tmp_path):
+    result, found = scan(sound, tmp_path)
+    assert result.complete and not result.damage and result.cut_off_at is None
+    assert sorted(found) == sorted(WRITTEN)
+
+
+def _chunk_offsets(data: bytes) -> list[int]:
+    """Byte offsets of the chunk records (opcode 0x06) by framing the file."""
+    offsets, position = [], len(MAGIC)
+    while position + 9 <= len(data):
+        opcode, length = struct.unpack_from("<BQ", data, position)
+        if opcode == 0x06:
+            offsets.append(position)
+        if opcode == 0x02:
+            break
+        position += 9 + length
+    return offsets
+
+
+@pytest.mark.parametrize("compression", [CompressionType.LZ4, CompressionType.NONE])
+def test_a_changed_byte_in_a_chunk_skips_that_chunk_only(tmp_path, compression):
+    data = bytearray(write_log(tmp_path / "log.mcap", compression).read_bytes())
+    chunks = _chunk_offsets(bytes(data))
+    assert len(chunks) >= 5
+    data[chunks[2] + 80] ^= 0x04                # inside the third chunk's records
+    result, found = scan(bytes(data), tmp_path)
+    assert len(result.damage) == 1 and "a chunk fails its CRC" in str(result.damage[0])
+    assert result.damage[0].start == chunks[2] and result.damage[0].end < chunks[3]    # its message indexes follow
+    lost = WRITTEN - set(found)
+    assert set(found) < WRITTEN and 0 < len(lost) <= 15      # one chunk's messages, no more
+    assert max(i for _, i in found) == MESSAGES - 1          # the chunks after it are read
+    assert result.complete                                   # the end is sound: not "truncated"
+
+
+def test_a_damaged_record_length_resumes_at_the_next_sound_chunk(tmp_path, sound):
+    data = bytearray(sound)
+    chunks = _chunk_offsets(sound)
+    data[chunks[1] + 8] = 0x7F                  # the top byte of the second chunk's record length
+    result, found = scan(bytes(data), tmp_path)
+    assert result.damage and "runs past the end" in str(result.damage[0])
+    assert set(found) < WRITTEN and max(i for _, i in found) == MESSAGES - 1
+    assert result.complete
+
+
+def test_damage_outside_the_chunks_is_reported(tmp_path, sound):
+    at = sound.index(b"x = 1")                  # the metadata record: only the data section's CRC covers it
+    damaged = sound[:at] + b"x = 9" + sound[at + 5:]
+    result, found = scan(damaged, tmp_path)
+    assert sorted(found) == sorted(WRITTEN)
+    assert [d.what for d in result.damage] == [
+        "the data section fails its CRC (every chunk is sound: the damage is outside the chunks, in metadata, "
+        "attachments or indexes)"]
+
+
+def test_without_data_crcs_damage_outside_the_chunks_goes_unseen(tmp_path):
+    """The branch the check above relies on: with no data-section CRC stored there is nothing to compare."""
+    sound = write_log(tmp_path / "nocrc.mcap", data_crcs=False).read_bytes()
+    at = sound.index(b"x = 1")
+    result, _ = scan(sound[:at] + b"x = 9" + sound[at + 5:], tmp_path)
+    assert not result.damage and result.complete
+
+
+def test_a_log_missing_its_last_byte_is_not_complete(tmp_path, sound):
+    result, found = scan(sound[:-1], tmp_path)
+    assert not result.complete and sorted(found) == sorted(WRITTEN)
+
+
+def test_a_damaged_summary_makes_the_log_incomplete(tmp_path, sound):
+    footer = len(sound) - len(MAGIC) - 29
+    summary_start = struct.unpack_from("<Q", sound, footer + 9)[0]
+    data = bytearray(sound)
+    data[summary_start + 12] ^= 0x01
+    result, found = scan(bytes(data), tmp_path)
+    assert not result.complete and "summary section fails its CRC" in str(result.damage[-1])
+    assert sorted(found) == sorted(WRITTEN)
+
+
+def test_a_file_cut_inside_a_chunk_keeps_the_chunks_before(tmp_path, sound):
+    chunks = _chunk_offsets(sound)
+    result, found = scan(sound[:chunks[4] + 30], tmp_path)
+    assert not result.complete and result.cut_off_at == chunks[4] and not result.damage
+    assert sorted(found) == sorted(i for i in WRITTEN if i[1] <= max(i for _, i in found))
+    assert 20 <= len(found) < MESSAGES
+
+
+@pytest.mark.parametrize("data, message", [(b"", "an empty file"), (b"PK\x03\x04 zip", "not an MCAP file")])
+def test_not_an_mcap_file_is_a_log_error(tmp_path, data, message):
+    with pytest.raises(LogError, match=message):
+        scan(data, tmp_path)
+
+
+@settings(max_examples=300, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(position=st.floats(0.0, 1.0, exclude_max=True), mask=st.integers(1, 255),
+       cut=st.one_of(st.none(), st.floats(0.0, 1.0)))
+def test_any_changed_byte_or_cut_is_detected_and_nothing_is_invented(sound, tmp_path, position, mask, cut):
+    """Whatever byte changes (or wherever the file ends): a LogError, or a subset of what was written
+    together with a report (damage or an incomplete end). Every byte of our logs is under some CRC."""
+    data = bytearray(sound)
+    data[int(position * len(data))] ^= mask
+    if cut is not None:
+        data = data[:int(cut * len(data))]
+    try:
+        result, found = scan(bytes(data), tmp_path)
+    except LogError:
+        return
+    assert set(found) <= WRITTEN and len(found) == len(set(found))
+    assert result.damage or not result.complete
+
+
+def test_metadata_precedes_the_chunks(tmp_path, sound):
+    """is_training_log reads only up to the first chunk: the metadata record must come before it."""
+    path = tmp_path / "log.mcap"
+    path.write_bytes(sound)
+    first = next(r for r in McapScan(path).records() if isinstance(r, (Metadata, Message)))
+    assert isinstance(first, Metadata)

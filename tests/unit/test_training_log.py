@@ -1,0 +1,66 @@
+"""The training log survives a killed training (issue 19 row 4): small chunks written through to the file,
+read back without a footer; a log cut by one byte is still recognised as a training log."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from learning import training_log
+from learning.training_log import CHUNK_SIZE_BYTES, TrainingLog, is_training_log, read_training_log
+
+
+@pytest.fixture(autouse=True)
+def _no_git(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(training_log, "git_revision", lambda: "test")     # git is a process: not in this tier
+
+
+def _episode(number: int) -> dict:
+    """An episode record of the size the trainer writes (learning/train.py)."""
+    return {"episode": number, "worker": 0, "global_step": 25 * number, "return": -12.345678 * number, "steps": 25,
+            "termination": "", "forward_velocity_cm_per_s": 3.14159, "lateral_drift_cm": -0.271828,
+            "abs_work_j": 12.5, "mean_action": {"mu": 1.234567, "phi_hk": 0.987654}, "wall_s": 1.5 * number}
+
+
+def test_a_killed_training_keeps_all_but_its_last_few_episodes(tmp_path: Path):
+    path = tmp_path / "training.mcap"
+    log = TrainingLog(path, {"scenario_path": "learn.toml", "workers": "1"})
+    for number in range(1, 41):
+        log.episode(float(number), _episode(number))
+    # the file as SIGKILL would leave it now: the writer is neither finished nor closed
+    killed = tmp_path / "killed.mcap"
+    shutil.copyfile(path, killed)
+    log.close()
+    data = read_training_log(killed)
+    episodes = [e["episode"] for e in data.episodes]
+    assert episodes == list(range(1, len(episodes) + 1))
+    per_chunk = CHUNK_SIZE_BYTES // len(str(_episode(40)))
+    assert 40 - len(episodes) <= per_chunk + 1, f"a kill loses {40 - len(episodes)} of 40 episodes"
+    assert data.warnings and "cut off" in data.warnings[0] and data.metadata["workers"] == "1"
+    finished = read_training_log(path)
+    assert [e["episode"] for e in finished.episodes] == list(range(1, 41)) and not finished.warnings
+
+
+def test_a_training_log_cut_short_is_still_one(tmp_path: Path):
+    path = tmp_path / "training.mcap"
+    with TrainingLog(path, {"scenario_path": "learn.toml"}) as log:
+        for number in range(1, 11):
+            log.episode(float(number), _episode(number))
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(path.read_bytes()[:-1])
+    assert is_training_log(path) and is_training_log(cut)
+    assert [e["episode"] for e in read_training_log(cut).episodes] == list(range(1, 11))
+
+
+def test_a_run_log_is_not_a_training_log(tmp_path: Path):
+    from mcap.writer import Writer
+
+    path = tmp_path / "run.mcap"
+    with path.open("wb") as file:
+        writer = Writer(file)
+        writer.start()
+        writer.add_metadata("scenario", {"name": "tripod_flat"})
+        writer.finish()
+    assert not is_training_log(path) and not is_training_log(tmp_path / "missing.mcap")
