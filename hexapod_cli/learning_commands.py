@@ -160,6 +160,7 @@ def command_evaluate(args: argparse.Namespace) -> int:
 def command_sweep(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
+    from cosim.run import stop_on_grid
     from cosim.system import load_system
     from learning.sweep import grid_axes, plot_sweep, sweep
 
@@ -172,6 +173,10 @@ def command_sweep(args: argparse.Namespace) -> int:
     check_learning_section(system)
     axes = grid_axes(system, args.mu, args.phase)
     stop = args.stop_time if args.stop_time is not None else system.scenario.experiment.stop_s
+    if stop_on_grid(system.scenario.experiment, stop).n_steps < 2:    # nan, inf and too long raise there
+        raise HexapodError(f"--stop-time {stop:g} s is less than two communication steps after the start "
+                           f"({system.scenario.experiment.start_s:g} s): a point's settled velocity is over the "
+                           "second half of its run")
     with Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
                   console=console, transient=True) as bar:
         task = bar.add_task("sweep", total=len(axes[0].values) * len(axes[1].values))

@@ -60,6 +60,6 @@ def metrics_table(title: str, result: RunResult) -> Table:
 def check_learning_section(system: System) -> None:
     """A scenario's [learning] table is checked whatever the command (a typo there is a mistake too)."""
     if system.scenario.learning:
-        from learning.config import parse_learning
+        from learning.config import check_action_inputs, parse_learning
 
-        parse_learning(system.scenario)
+        check_action_inputs(parse_learning(system.scenario), system)

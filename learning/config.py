@@ -11,8 +11,10 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from components.errors import ScenarioError
 from components.robot.servo import ServoParameters
-from cosim.scenario import Scenario, TomlTable
+from cosim.scenario import MAX_COMMUNICATION_STEPS, Scenario, TomlTable
+from cosim.system import System
 
 SERVO = ServoParameters()
 
@@ -122,6 +124,64 @@ class LearningConfig:
     ddpg: DdpgConfig = field(default_factory=DdpgConfig)
 
 
+#: Upper bounds of the [learning] numbers, each with its reason (docs/scenarios.md prints both); the
+#: lower bounds are in the checks of `parse_learning`. For reward weights the bound is on the magnitude.
+UPPER_BOUNDS: dict[str, tuple[float, str]] = {
+    "action_period": (3600.0, "an hour of simulated time per action: minutes of wall time for each step"),
+    "episode_steps": (10**6, "the paper's episode is 200 actions"),
+    "episodes": (10**7, "the paper trains 1400; 10^7 episodes of 200 one-second actions are years of wall time"),
+    "ddpg.buffer_size": (10**7, "the replay buffer is allocated up front: 424 bytes per transition with the "
+                                "paper's two actions (51 observations), 4.2 GB at the bound"),
+    "ddpg.batch_size": (65536, "a minibatch is drawn every update"),
+    "ddpg.learning_starts": (10**9, "random actions before the first update"),
+    "ddpg.updates_per_step": (1000, "each update is a forward and backward pass of both networks, about 1 ms"),
+    "ddpg.actor_lr": (1.0, "an Adam step size of 1 moves each weight by about 1 per update"),
+    "ddpg.critic_lr": (1.0, "an Adam step size of 1 moves each weight by about 1 per update"),
+    "ddpg.exploration_noise": (10.0, "in units of the normalised action, whose range is [-1, 1]: beyond it almost "
+                                     "every action is clipped to a bound"),
+    **{f"reward.{name}": (1e6, "the critic fits returns in float32: at 1e6 per step a 200-step return "
+                               "of 2e8 is past 2^24, where float32 no longer resolves 1")
+       for name in ("kv_per_m", "ke", "joint_speed_cost", "torque_cost", "orientation_cost", "height_cost",
+                    "terminal")},
+    "safety.max_joint_speed_rad_per_s": (1000.0, "about 260 times the servo's no-load speed"),
+    "safety.max_joint_torque_nm": (1000.0, "about 1000 times the servo's stall torque"),
+    "safety.max_roll_rad": (math.pi, "half a turn"),
+    "safety.min_leg_clearance_m": (0.1, "the links of adjacent legs are a few centimetres apart"),
+    "reset.phase_noise_deg": (180.0, "half a cycle"),
+    "reset.base_height_noise_m": (0.05, "the legs' reach below the body is about 0.1 m"),
+    "reset.base_yaw_noise_deg": (180.0, "half a turn"),
+}
+
+
+def _bounded(key: str, check: Any = None) -> Any:
+    """`check` (lower bound, type) and then the upper bound of `key` with its reason."""
+    bound, reason = UPPER_BOUNDS[key]
+
+    def text(number: float) -> str:
+        return str(number) if isinstance(number, int) else f"{number:.6g}"
+
+    def both(value: float) -> str | None:
+        size = abs(value) if key.startswith("reward.") else value
+        return (check(value) if check else None) or (
+            None if size <= bound else f"must be at most {text(bound)}{' in magnitude' * key.startswith('reward.')} "
+                                       f"({reason}), got {text(value)}")
+    return both
+
+
+def check_action_inputs(config: LearningConfig, system: System) -> None:
+    """Each action must name a scalar Float64 input of its instance (an array or an integer cannot take a scaled
+    action value)."""
+    for i, spec in enumerate(config.actions):
+        variables = system.component(spec.component).variables
+        info = variables.get(spec.variable)
+        problem = ("is not a variable of that FMU" if info is None else
+                   f"is {info.type}{list(info.shape) if info.shape else ''} with causality {info.causality}; an "
+                   "action needs a scalar Float64 input or tunable parameter"
+                   if info.type != "Float64" or info.shape or info.causality not in ("input", "parameter") else None)
+        if problem:
+            raise ScenarioError(str(system.scenario.path), f"learning.actions[{i}].input", f"{spec.input} {problem}")
+
+
 def _positive(value: float) -> str | None:
     return None if value > 0 and math.isfinite(value) else f"must be a positive number, got {value}"
 
@@ -132,15 +192,18 @@ def _at_least(bound: int) -> Any:
 
 def _numbers(table: TomlTable, cls: type, defaults: object, checks: dict[str, Any] | None = None,
              given: dict[str, Any] | None = None) -> object:
-    """A dataclass of numbers from a table: every field optional, of its default's type (`given`: fields
-    already read)."""
+    """A dataclass of numbers from a table: every field optional, of its default's type, within its
+    UPPER_BOUNDS (`given`: fields already read)."""
     values = dict(given or {})
+    prefix = table.key_path.rsplit(".", 1)[-1]          # "learning.ddpg" -> "ddpg"
     for name in cls.__dataclass_fields__:
         if name in values:
             continue
         default = getattr(defaults, name)
         kind = bool if isinstance(default, bool) else int if isinstance(default, int) else float
-        values[name] = table.take(name, kind, default, (checks or {}).get(name))
+        check = (checks or {}).get(name)
+        key = f"{prefix}.{name}"
+        values[name] = table.take(name, kind, default, _bounded(key, check) if key in UPPER_BOUNDS else check)
     table.done()
     return cls(**values)
 
@@ -176,9 +239,18 @@ def parse_learning(scenario: Scenario) -> LearningConfig:
     table = TomlTable(scenario.learning, str(scenario.path), "learning")
     d = LearningConfig()
     actions = _actions(table, scenario)
-    period = table.take("action_period", float, d.action_period_s, _positive)
-    steps = table.take("episode_steps", int, d.episode_steps, _at_least(1))
-    episodes = table.take("episodes", int, d.episodes, _at_least(1))
+    period = table.take("action_period", float, d.action_period_s, _bounded("action_period", _positive))
+    step_s = scenario.experiment.step_s
+    per_action = round(period / step_s)
+    if per_action < 1 or abs(per_action * step_s - period) > 1e-9 * max(1.0, period):
+        raise table.error("action_period", f"{period:g} s must be a whole number (at least 1) of the scenario's "
+                                           f"{step_s:g} s communication steps")
+    steps = table.take("episode_steps", int, d.episode_steps, _bounded("episode_steps", _at_least(1)))
+    if steps * per_action > MAX_COMMUNICATION_STEPS:
+        raise table.error("episode_steps", f"{steps} actions of {per_action} communication steps each are "
+                                           f"{steps * per_action:.3g} steps per episode; at most "
+                                           f"{MAX_COMMUNICATION_STEPS:.0e}, a run's bound")
+    episodes = table.take("episodes", int, d.episodes, _bounded("episodes", _at_least(1)))
     workers = table.take("workers", int, d.workers, lambda v: None if 1 <= v <= 256 else "must be 1 to 256")
     realised = table.take("realised_phase", bool, d.realised_phase)
     every = table.take("checkpoint_every", int, d.checkpoint_every, _at_least(1))
@@ -203,6 +275,9 @@ def parse_learning(scenario: Scenario) -> LearningConfig:
                      "batch_size": _at_least(1), "buffer_size": _at_least(1), "learning_starts": _at_least(0),
                      "updates_per_step": _at_least(0), "exploration_noise": lambda v: None if v >= 0 else
                      "must not be negative"}, given={"hidden": tuple(hidden)})
+    if ddpg.batch_size > ddpg.buffer_size:
+        raise table.error("ddpg.batch_size", f"{ddpg.batch_size} is more than the replay buffer holds "
+                                             f"(ddpg.buffer_size = {ddpg.buffer_size})")
     table.done()
     return LearningConfig(actions, period, steps, episodes, workers, realised, every, evaluate_every, reward, safety,
                           reset, ddpg)

@@ -11,7 +11,7 @@ import math
 from pathlib import Path
 
 from components import doc_blocks
-from learning.config import PAPER_ACTIONS, LearningConfig
+from learning.config import PAPER_ACTIONS, UPPER_BOUNDS, LearningConfig
 
 DOCUMENT = Path(__file__).resolve().parents[1] / "docs" / "scenarios.md"
 MARKER = "learning-keys"
@@ -22,8 +22,9 @@ MEANINGS: dict[str, tuple[str, str]] = {
     "actions": ("array of `{ input, low, high }`", "eq. (22): inputs of the scenario's FMU instances the policy sets, "
                 "each scaled from [-1, 1] to [low, high]; a range of a whole circle is averaged on the circle in "
                 "summaries. Any input may be named (`cpg.mu_body`, `cpg.omega`, `cpg.steer`)"),
-    "action_period": ("number (s) > 0", "an action is held this long (the paper's sampling time); a multiple of "
-                      "`experiment.step`"),
+    "action_period": ("number (s) > 0", "an action is held this long (the paper's sampling time); a whole number "
+                      "(at least 1) of `experiment.step`s; `episode_steps` of them at most 10^8 steps, a run's "
+                      "bound"),
     "episode_steps": ("integer >= 1", "actions per episode (Sec. 5.1)"),
     "episodes": ("integer >= 1", "training episodes (Sec. 5.1); `hexapod train --episodes` overrides"),
     "workers": ("integer 1..256", "rollout workers (processes, or Ray actors with `--backend ray`); `--workers` "
@@ -54,7 +55,7 @@ MEANINGS: dict[str, tuple[str, str]] = {
     "ddpg.critic_lr": ("number > 0", "Adam step size of the critic (Sec. 5.1)"),
     "ddpg.gamma": ("number in [0, 1)", "discount"),
     "ddpg.tau": ("number in (0, 1]", "soft target update"),
-    "ddpg.batch_size": ("integer >= 1", "minibatch"),
+    "ddpg.batch_size": ("integer >= 1", "minibatch, at most `ddpg.buffer_size`"),
     "ddpg.buffer_size": ("integer >= 1", "replay buffer"),
     "ddpg.hidden": ("array of widths 1..4096", "the hidden layers of actor and critic"),
     "ddpg.exploration_noise": ("number >= 0", "Gaussian action noise, sd in units of the normalised action"),
@@ -95,6 +96,10 @@ def keys_table() -> str:
     lines = ["| key | type | default | meaning |", "|---|---|---|---|"]
     for key, value in default_keys().items():
         kind, meaning = MEANINGS[key]
+        if key in UPPER_BOUNDS:
+            bound, reason = UPPER_BOUNDS[key]
+            text = f"{bound:.4g}" if isinstance(bound, float) else str(bound)
+            meaning += f". At most {text}{' in magnitude' * key.startswith('reward.')} ({reason})"
         lines.append(f"| `{key}` | {kind} | {_default_text(key, value)} | {meaning} |")
     return "\n".join(lines)
 

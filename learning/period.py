@@ -13,7 +13,7 @@ import numpy as np
 from components.errors import MasterError, ScenarioError
 from cosim.master import Master
 from cosim.system import System
-from learning.config import LearningConfig
+from learning.config import LearningConfig, check_action_inputs
 from learning.features import Observer, Reading, action_values, safety_event
 
 
@@ -37,6 +37,7 @@ class ActionPeriods:
     def __init__(self, master: Master, config: LearningConfig) -> None:
         system = master.system
         self.master, self.config = master, config
+        check_action_inputs(config, system)
         self.robot, self.cpg = instance_of_kind(system, "robot"), instance_of_kind(system, "cpg")
         step_s = system.scenario.experiment.step_s
         self.steps_per_action = round(config.action_period_s / step_s)

@@ -25,9 +25,12 @@ from components.errors import HexapodError, ScenarioError
 from cosim.scenario import Scenario
 from cosim.system import System, resolve
 from learning.backends import process_start_method
-from learning.config import parse_learning
+from learning.config import check_action_inputs, parse_learning
 from learning.output_dir import exclusive
 from learning.sweep_point import init_worker, run_point
+
+#: Points of one sweep grid (each is a whole run of the scenario).
+MAX_SWEEP_POINTS = 10_000
 
 
 @dataclass(frozen=True)
@@ -56,7 +59,9 @@ def grid_axes(system: System, mu: str | None = None, phase_deg: str | None = Non
     """The two axes of the two declared actions: their ranges, 6 x 12 points by default. A whole-circle second
     action (the phase) is in degrees (`--phase`) and periodic: its high end is left out, as it equals the low
     one. Any other second action takes `--phase` in its own unit."""
-    actions = parse_learning(system.scenario).actions
+    config = parse_learning(system.scenario)
+    check_action_inputs(config, system)
+    actions = config.actions
     if len(actions) != 2:
         raise ScenarioError(str(system.scenario.path), "learning.actions", f"a sweep covers two actions, this "
                             f"scenario declares {len(actions)} ({', '.join(a.input for a in actions)})")
@@ -72,6 +77,10 @@ def grid_axes(system: System, mu: str | None = None, phase_deg: str | None = Non
     else:
         values = tuple(np.linspace(second.low, second.high, 12, endpoint=not degrees))
     b = Axis(second.input, values, 180 / math.pi if degrees else 1.0, "deg" if degrees else "")
+    if len(a.values) * len(b.values) > MAX_SWEEP_POINTS:
+        raise HexapodError(f"a grid of {len(a.values)} x {len(b.values)} = {len(a.values) * len(b.values)} points; "
+                           f"at most {MAX_SWEEP_POINTS} (each point is a whole run: seconds of wall time each, "
+                           "hours at the bound); sweep a coarser grid or several ranges")
     return a, b
 
 

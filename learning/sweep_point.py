@@ -6,7 +6,7 @@ from __future__ import annotations
 import dataclasses
 
 from cosim.master import Master
-from cosim.run import run_scenario
+from cosim.run import run_scenario, stop_on_grid
 from cosim.scenario import Scenario
 from cosim.system import System, resolve
 from learning.period import instance_of_kind
@@ -33,7 +33,9 @@ def run_point(values: dict[str, float], stop_s: float, system: System | None = N
         components.append(dataclasses.replace(component, start_values={**component.start_values, **mine})
                           if mine else component)
     start_s = system.scenario.experiment.start_s
-    half_step = round((stop_s - start_s) / 2 / system.scenario.experiment.step_s)
+    stop = stop_on_grid(system.scenario.experiment, stop_s)
+    stop_s = stop.stop_s                     # the velocities divide by the time actually run
+    half_step = stop.n_steps // 2
     robot = instance_of_kind(system, "robot")
     x: dict[int, float] = {}
 
@@ -45,7 +47,8 @@ def run_point(values: dict[str, float], stop_s: float, system: System | None = N
     result = run_scenario(dataclasses.replace(system, components=tuple(components)), stop_s, log=False,
                           controller=note_x)
     m = result.main_metrics
-    settled = (x[0] + m.distance_m - x[half_step]) / ((stop_s - start_s) / 2) if half_step in x else 0.0
+    second_half_s = (stop.n_steps - half_step) * system.scenario.experiment.step_s
+    settled = (x[0] + m.distance_m - x[half_step]) / second_half_s if half_step in x else 0.0
     return {"action": values, "forward_velocity_cm_per_s": m.forward_velocity_cm_per_s,
             "settled_velocity_cm_per_s": settled * 100,
             "mechanical_energy_j": m.mechanical_energy_j, "cost_of_transport": m.cost_of_transport,

@@ -223,3 +223,33 @@ def test_evaluate_and_the_greedy_evaluator_run_the_same_episode(four_episodes):
         assert value == pytest.approx(greedy["mean_action"][name], rel=1e-12, abs=1e-12), name
     assert run.main_metrics.forward_velocity_cm_per_s == pytest.approx(greedy["forward_velocity_cm_per_s"],
                                                                        rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize("stop, message", [("nan", "must be finite"), ("inf", "must be finite"),
+                                           ("1e-300", "less than two communication steps")])
+def test_a_sweep_stop_time_out_of_bounds_is_refused(tmp_path, stop, message):
+    """Issue 19 row 6: before, nan and inf were internal errors and 1e-300 reported 4e302 cm/s with exit 0."""
+    result = hexapod("sweep", str(LEARN_FLAT), "--mu", "1:2:2", "--phase=0:90:2", f"--stop-time={stop}",
+                     "--out", str(tmp_path / "sweep"))
+    assert result.returncode == 1 and message in result.stderr and "internal error" not in result.stderr, result.stderr
+
+
+def test_an_array_or_integer_input_as_an_action_is_named(tmp_path):
+    base = load_scenario(LEARN_FLAT)
+    for name, said in (("robot.q_ref", "is Float64[18] with causality input"), ("cpg.gait", "is Int32"),
+                       ("cpg.no_such_input", "is not a variable of that FMU")):
+        actions = [dict(base.learning["actions"][0], input=name), base.learning["actions"][1]]
+        path = tmp_path / "bad.toml"
+        path.write_text(scenario_variant(base, {"learning.actions": actions}).text)
+        for command in (("train", str(path), "--episodes", "1", "--out", str(tmp_path / "out")),
+                        ("sweep", str(path), "--mu", "1:2:2", "--phase=0:90:2", "--out", str(tmp_path / "sweep"))):
+            result = hexapod(*command)
+            assert result.returncode == 1 and "learning.actions[0].input" in result.stderr, result.stderr
+            assert said in result.stderr and "internal error" not in result.stderr, result.stderr
+
+
+def test_a_huge_sweep_grid_is_refused_before_it_starts(tmp_path):
+    result = hexapod("sweep", str(LEARN_FLAT), "--mu", "0.5:3:1000", "--phase=-180:180:1000", "--out",
+                     str(tmp_path / "sweep"))
+    assert result.returncode == 1 and "1000 x 1000 = 1000000 points; at most 10000" in result.stderr, result.stderr
+    assert not (tmp_path / "sweep").exists()

@@ -45,3 +45,49 @@ def test_reward_terms_of_excess_and_slope_by_hand():
     assert terms.orientation == pytest.approx(-(0.02**2 + 0.01**2))     # pitch relative to the slope
     assert terms.terminal == 0.0
     assert reward_terms(before, after, before, slope, reward, safety, terminated=True).terminal == -10.0
+
+
+# ---------------------------------------------------------------- bounds (issue 19, row 6)
+
+_BOUND_CASES = [
+    ({"learning.action_period": 1e-300}, "learning.action_period", "whole number (at least 1)"),
+    ({"learning.action_period": 1e300}, "learning.action_period", "must be at most 3600"),
+    ({"learning.action_period": 0.015}, "learning.action_period", "whole number (at least 1)"),
+    ({"learning.episode_steps": 10**7}, "learning.episode_steps", "must be at most 1000000"),
+    ({"learning.action_period": 3600.0, "learning.episode_steps": 300}, "learning.episode_steps",
+     "steps per episode; at most 1e+08"),
+    ({"learning.ddpg.buffer_size": 10**12}, "learning.ddpg.buffer_size", "must be at most 10000000"),
+    ({"learning.ddpg.batch_size": 4096, "learning.ddpg.buffer_size": 1000}, "learning.ddpg.batch_size",
+     "more than the replay buffer holds"),
+    ({"learning.ddpg.updates_per_step": 10**6}, "learning.ddpg.updates_per_step", "must be at most 1000"),
+    ({"learning.ddpg.actor_lr": 5.0}, "learning.ddpg.actor_lr", "must be at most 1"),
+    ({"learning.reward.terminal": -1e9}, "learning.reward.terminal", "at most 1e+06 in magnitude"),
+    ({"learning.safety.max_roll_rad": 4.0}, "learning.safety.max_roll_rad", "must be at most 3.14159"),
+    ({"learning.reset.phase_noise_deg": 720.0}, "learning.reset.phase_noise_deg", "must be at most 180"),
+]
+
+
+@pytest.mark.parametrize("changes, key, message", _BOUND_CASES, ids=[c[1] + str(i) for i, c in enumerate(_BOUND_CASES)])
+def test_learning_numbers_past_their_bounds_are_named(changes, key, message):
+    from components.errors import ScenarioError
+    from cosim.scenario import load_scenario, scenario_variant
+    from learning.config import parse_learning
+    from tests.helpers import LEARN_FLAT
+
+    scenario = scenario_variant(load_scenario(LEARN_FLAT), changes)
+    with pytest.raises(ScenarioError) as error:
+        parse_learning(scenario)
+    assert error.value.key_path == key and message in str(error.value), str(error.value)
+
+
+def test_values_at_their_bounds_are_accepted():
+    """The bounds are inclusive: each case above fails by its excess, not by a bound set too low."""
+    from cosim.scenario import load_scenario, scenario_variant
+    from learning.config import parse_learning
+    from tests.helpers import LEARN_FLAT
+
+    config = parse_learning(scenario_variant(load_scenario(LEARN_FLAT), {
+        "learning.action_period": 3600.0, "learning.episode_steps": 277, "learning.ddpg.buffer_size": 10**7,
+        "learning.ddpg.updates_per_step": 1000, "learning.reward.terminal": -1e6, "learning.safety.max_roll_rad":
+        3.14159, "learning.reset.phase_noise_deg": 180.0, "learning.ddpg.actor_lr": 1.0}))
+    assert config.action_period_s == 3600.0 and config.ddpg.buffer_size == 10**7
