@@ -219,19 +219,20 @@ def _positive(value: float) -> str | None:
 
 
 def non_finite_keys(data: Any, key_path: str = "") -> str | None:
-    """The key path of the first nan or inf anywhere in parsed TOML, or None."""
-    if isinstance(data, float) and not math.isfinite(data):
-        return key_path
-    if isinstance(data, dict):
-        items = ((f"{key_path}.{k}" if key_path else str(k), v) for k, v in data.items())
-    elif isinstance(data, list):
-        items = ((f"{key_path}[{i}]", v) for i, v in enumerate(data))
-    else:
-        return None
-    for key, value in items:
-        found = non_finite_keys(value, key)
-        if found is not None:
-            return found
+    """The key path of the first nan or inf anywhere in parsed TOML, or None (depth first, without recursion:
+    the nesting is the file's to choose)."""
+    pending: list[tuple[str, Any]] = [(key_path, data)]
+    while pending:
+        key, value = pending.pop()
+        if isinstance(value, float) and not math.isfinite(value):
+            return key
+        if isinstance(value, dict):
+            children = [(f"{key}.{k}" if key else str(k), v) for k, v in value.items()]
+        elif isinstance(value, list):
+            children = [(f"{key}[{i}]", v) for i, v in enumerate(value)]
+        else:
+            continue
+        pending.extend(reversed(children))
     return None
 
 
@@ -345,6 +346,9 @@ def parse_scenario(text: str, path: str = "<scenario>") -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(path, "", f"not valid TOML: {error}") from None
+    except RecursionError:
+        raise ScenarioError(path, "", "nests arrays or tables too deeply for the TOML reader (hundreds of "
+                                      "levels); a scenario needs three or four") from None
     non_finite = non_finite_keys(data)
     if non_finite is not None:
         raise ScenarioError(path, non_finite, "must be a finite number (nan and inf are not allowed)")
@@ -392,10 +396,20 @@ def _connections(root: TomlTable, component_names: set[str]) -> list[Connection]
     return connections
 
 
+#: Largest scenario file read (the shipped ones are 1-3 kB; a course of hundreds of regions is tens of kB).
+MAX_SCENARIO_BYTES = 2**20
+
+
 def load_scenario(path: Path | str) -> Scenario:
     """Read and parse a scenario file (UTF-8 TOML)."""
     path = Path(path)
     try:
+        if path.exists() and not path.is_dir() and not path.is_file():     # a FIFO would block the read for ever
+            raise ScenarioError(str(path), "", "is not a regular file (a pipe, device or socket); a scenario is a "
+                                               "TOML file")
+        if path.is_file() and path.stat().st_size > MAX_SCENARIO_BYTES:
+            raise ScenarioError(str(path), "", f"is {path.stat().st_size} bytes; a scenario is a small text file "
+                                               f"(at most {MAX_SCENARIO_BYTES // 2**20} MiB)")
         raw = path.read_bytes()
     except FileNotFoundError:
         raise ScenarioError(str(path), "", "no such file") from None

@@ -162,6 +162,7 @@ def command_sweep(args: argparse.Namespace) -> int:
 
     from cosim.run import stop_on_grid
     from cosim.system import load_system
+    from learning.output_dir import make_folder
     from learning.sweep import grid_axes, plot_sweep, sweep
 
     _check_backend(args)
@@ -181,7 +182,7 @@ def command_sweep(args: argparse.Namespace) -> int:
                   console=console, transient=True) as bar:
         task = bar.add_task("sweep", total=len(axes[0].values) * len(axes[1].values))
         out = args.out or Path("runs") / f"{system.scenario.name}-sweep"
-        out.mkdir(parents=True, exist_ok=True)
+        make_folder(out, "sweep")
         result = sweep(system.scenario, axes, stop, args.workers, lambda n, total: bar.update(task, completed=n),
                        args.backend, args.address, store=out / "points.jsonl")
     plots = plot_sweep(result, out)

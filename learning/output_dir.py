@@ -19,14 +19,22 @@ class OutputInUseError(HexapodError):
     """Another training or sweep is writing into the folder."""
 
 
-@contextlib.contextmanager
-def exclusive(out_dir: Path, what: str) -> Iterator[Path]:
-    """Hold `out_dir`'s lock for the block (created with the folder if needed); OutputInUseError if another
-    process holds it. `what` names the writer in the message ("training", "sweep")."""
+def make_folder(out_dir: Path, what: str) -> Path:
+    """`out_dir`, made with its parents if needed; a HexapodError naming the OS's reason if it cannot be."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise HexapodError(f"{out_dir}: the {what}'s output folder is an existing file (give --out a folder)")
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise HexapodError(f"{out_dir}: the {what}'s output folder cannot be made ({error.strerror})") from None
+    return out_dir
+
+
+@contextlib.contextmanager
+def exclusive(out_dir: Path, what: str) -> Iterator[Path]:
+    """Hold `out_dir`'s lock for the block (created with the folder if needed); OutputInUseError if another
+    process holds it. `what` names the writer in the message ("training", "sweep")."""
+    make_folder(out_dir, what)
     lock = FileLock(out_dir / LOCK_NAME)
     try:
         lock.acquire(timeout=0)

@@ -253,3 +253,14 @@ def test_a_huge_sweep_grid_is_refused_before_it_starts(tmp_path):
                      str(tmp_path / "sweep"))
     assert result.returncode == 1 and "1000 x 1000 = 1000000 points; at most 10000" in result.stderr, result.stderr
     assert not (tmp_path / "sweep").exists()
+
+
+@pytest.mark.parametrize("command", ["train", "sweep"])
+def test_an_out_that_is_a_file_is_named(tmp_path, command):
+    """Issue 19 row 8: sweep --out naming a file was an internal error (FileExistsError)."""
+    existing = tmp_path / "afile"
+    existing.write_text("kept")
+    extra = ("--episodes", "1") if command == "train" else ("--mu", "1:2:2", "--phase=0:90:2", "--stop-time", "0.1")
+    result = hexapod(command, str(LEARN_FLAT), *extra, "--out", str(existing))
+    assert result.returncode == 1 and "output folder is an existing file" in result.stderr, result.stderr
+    assert existing.read_text() == "kept"

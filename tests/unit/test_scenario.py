@@ -68,3 +68,35 @@ def test_an_unlogged_run_may_start_before_zero():
     """FMI allows any start time; only the MCAP log's unsigned time stamps need t >= 0."""
     text = _edit("stop = 1.0", "start = -1.0\nstop = 1.0") + "\n[logging]\nenabled = false\n"
     assert parse_scenario(text, "ok.toml").experiment.start_s == -1.0
+
+
+def test_deeply_nested_toml_is_a_scenario_error():
+    with pytest.raises(ScenarioError, match="nests arrays or tables too deeply"):
+        parse_scenario("a = " + "[" * 5000 + "]" * 5000, "deep.toml")
+
+
+def test_a_deep_but_parseable_nesting_is_checked_without_recursion():
+    """non_finite_keys walks the parsed data without recursion (5000 levels: more than tomllib reads)."""
+    from cosim.scenario import non_finite_keys
+
+    data: object = 1.0
+    for _ in range(5000):
+        data = [data]
+    assert non_finite_keys({"a": data}) is None
+    assert non_finite_keys({"a": [1.0, {"b": [2.0, float("nan")]}]}) == "a[1].b[1]"
+
+
+def test_a_fifo_is_refused_without_reading_it(tmp_path):
+    import os
+
+    fifo = tmp_path / "scenario.toml"
+    os.mkfifo(fifo)
+    with pytest.raises(ScenarioError, match="not a regular file"):
+        load_scenario(fifo)
+
+
+def test_a_huge_file_is_refused(tmp_path):
+    path = tmp_path / "huge.toml"
+    path.write_bytes(b"# " + b"x" * 2**20 + b"\n")
+    with pytest.raises(ScenarioError, match="a scenario is a small text file"):
+        load_scenario(path)
