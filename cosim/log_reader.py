@@ -58,12 +58,24 @@ class LogData:
                                described.get("start_values", {}))
 
 
-def series_from_messages(rows: list[tuple[float, dict]]) -> Series:
-    """Stack (time, message) rows into arrays; a row missing a field (a cut-off write) ends the series there."""
+def series_from_messages(rows: list[tuple[float, dict]]) -> tuple[Series, list[str]]:
+    """Stack (time, message) rows into float arrays; a row missing a field (a cut-off write) ends the series
+    there. A field that is not numbers of one shape in every row (a foreign writer's) is left out, named in
+    the second item."""
     names = list(rows[0][1]) if rows else []
     complete = [(t, m) for t, m in rows if all(n in m for n in names)]
     times = np.array([t for t, _ in complete])
-    return Series(times, {name: np.array([message[name] for _, message in complete]) for name in names})
+    signals, left_out = {}, []
+    for name in names:
+        try:
+            values = np.array([message[name] for _, message in complete])
+        except (ValueError, TypeError):       # ragged
+            values = None
+        if values is None or values.dtype.kind not in "biuf":      # booleans and integers keep their type
+            left_out.append(name)
+            continue
+        signals[name] = values
+    return Series(times, signals), left_out
 
 
 def _json_object(text: str) -> dict:
@@ -110,7 +122,11 @@ def read_log(path: Path | str) -> LogData:
     log.truncated = not scan.complete
     log.damage = [str(d) for d in scan.damage] + [f"{n} message(s) on {topic} are not JSON objects; skipped"
                                                   for topic, n in unreadable.items()]
-    log.series = {topic: series_from_messages(r) for topic, r in rows.items()}
+    for topic, topic_rows in rows.items():
+        log.series[topic], left_out = series_from_messages(topic_rows)
+        if left_out:
+            log.damage.append(f"{topic}: field(s) {', '.join(left_out)} are not numbers of one shape in every "
+                              "message; left out")
     return log
 
 

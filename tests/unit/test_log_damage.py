@@ -10,6 +10,7 @@ import json
 import struct
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -170,3 +171,29 @@ def test_metadata_precedes_the_chunks(tmp_path, sound):
     path.write_bytes(sound)
     first = next(r for r in McapScan(path).records() if isinstance(r, (Metadata, Message)))
     assert isinstance(first, Metadata)
+
+
+def test_a_foreign_logs_odd_messages_and_metadata_are_left_out_and_named(tmp_path):
+    """Issue 19 row 8: non-JSON metadata, messages that are strings, lists or broken JSON, and fields of mixed
+    shapes or types were internal errors in analyze."""
+    from cosim.log_reader import read_log
+
+    path = tmp_path / "foreign.mcap"
+    messages = [b'"hello"', b"[1, 2]", b"{", b'{"x": 1.5, "flag": true, "name": "a", "p": [1, 2]}',
+                b'{"x": NaN, "flag": false, "name": "b", "p": [1, 2, 3]}']
+    with path.open("wb") as file:
+        writer = Writer(file)
+        writer.start()
+        writer.add_metadata("components", {"robot": "not json", "cpg": "[1, 2]"})
+        channel = writer.register_channel("/robot/base", "json",
+                                          writer.register_schema("hexapod.base", "jsonschema", b"{}"))
+        for i, data in enumerate(messages):
+            writer.add_message(channel, i, data, i, i)
+        writer.finish()
+    log = read_log(path)
+    assert log.instances() == {"robot": None, "cpg": None} and log.signals("robot").groups.keys() == {"base"}
+    series = log.series["/robot/base"]
+    assert list(series.fields) == ["x", "flag"] and series.fields["flag"].dtype == bool
+    assert series.fields["x"][0] == 1.5 and np.isnan(series.fields["x"][1])
+    assert log.damage == ["3 message(s) on /robot/base are not JSON objects; skipped",
+                          "/robot/base: field(s) name, p are not numbers of one shape in every message; left out"]
