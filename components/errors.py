@@ -112,6 +112,10 @@ class LogError(HexapodError):
     """A log file that cannot be written or read back."""
 
 
+class LogExistsError(LogError):
+    """The log's file name is taken (logs are never overwritten): a default name tries the next one."""
+
+
 class CheckpointError(HexapodError):
     """A training checkpoint that cannot be read, or that is not one of ours: names the file and why."""
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import orjson
 from mcap.writer import CompressionType, Writer
 
-from components.errors import LogError
+from components.errors import LogError, LogExistsError
 from components.hooks import ExtraTopic
 from cosim.channels import EVENT_SCHEMA, EVENTS_CHANNEL, EVENTS_TOPIC, Channel, Sampler, json_schema
 from cosim.master import MasterEvent
@@ -64,10 +64,14 @@ class McapLog:
         self._points = 0
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise LogError(f"{path.parent}: the log's folder cannot be made ({error.strerror})") from None
+        try:
             self._file = path.open("xb")
         except FileExistsError:
-            what = "is a directory" if path.is_dir() else "exists already; logs are never overwritten"
-            raise LogError(f"{path}: {what} (choose another --out)") from None
+            if path.is_dir():
+                raise LogError(f"{path}: is a directory (choose another --out)") from None
+            raise LogExistsError(f"{path}: exists already; logs are never overwritten (choose another --out)") from None
         except OSError as error:
             raise LogError(f"{path}: the log cannot be written ({error.strerror})") from None
         compression = {"lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD,

@@ -9,7 +9,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from components.errors import HexapodError, LogError, MasterError
+from components.errors import HexapodError, LogError, LogExistsError, MasterError
 from components.hooks import MetricsResult
 from cosim.channels import Sampler
 from cosim.interrupts import StopRequests, deferred_interrupts, exit_code
@@ -87,7 +87,7 @@ def open_log(system: System, master: Master, log_path: Path | None) -> McapLog:
     for attempt in range(MAX_NAME_ATTEMPTS):
         try:
             return McapLog(default_log_path(system, attempt), system, master.algorithm, master.step_s)
-        except LogError:
+        except LogExistsError:          # taken: the next name; anything else (a read-only folder) is the error
             continue
     raise LogError(f"no free log name in {system.scenario.logging.directory} after {MAX_NAME_ATTEMPTS} tries")
 

@@ -12,6 +12,7 @@ import difflib
 import math
 import re
 import tomllib
+import unicodedata
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -205,12 +206,23 @@ def _suggest(name: str, known: set[str] | list[str] | tuple[str, ...]) -> str:
     return f" '{name}' (did you mean '{close[0]}'?)" if close else f" '{name}'"
 
 
+#: Unicode categories refused in names: controls (incl. DEL), format characters (zero-width, bidirectional
+#: overrides), line and paragraph separators, surrogates, private use, unassigned.
+NOT_IN_NAMES = {"Cc", "Cf", "Zl", "Zp", "Cs", "Co", "Cn"}
+#: A log's name is <scenario>-<UTC time>[-<attempt>].mcap: 255 bytes (ext4, APFS) less about 30.
+MAX_NAME_BYTES = 200
+
+
 def _file_name(value: str) -> str | None:
     """Why `value` cannot be part of a log's file name, or None."""
     if not value.strip() or value in (".", ".."):
         return "must be a non-empty name"
-    if any(c in value for c in "/\\") or any(ord(c) < 32 for c in value):
-        return f"{value!r} is used in log file names: no path separators or control characters"
+    if any(c in value for c in "/\\") or any(unicodedata.category(c) in NOT_IN_NAMES for c in value):
+        return (f"{value!r} is used in log file names: no path separators, and only printable characters (no "
+                "control, format, line or paragraph separator characters such as DEL, U+200B or U+202E)")
+    if len(value.encode()) > MAX_NAME_BYTES:
+        return (f"is {len(value.encode())} bytes of UTF-8; it is used in log file names, which take at most "
+                f"{MAX_NAME_BYTES} (the file system's 255 less the time stamp)")
     return None
 
 

@@ -14,7 +14,14 @@ from typing import TYPE_CHECKING
 from rich.table import Table
 
 from components.errors import HexapodError, ScenarioError
-from hexapod_cli.output import check_learning_section, console, error_console, metrics_table, writable, write_json
+from hexapod_cli.output import (
+    check_learning_section,
+    console,
+    metrics_table,
+    print_error,
+    writable,
+    write_json,
+)
 
 if TYPE_CHECKING:
     from learning.checkpoint import Checkpoint
@@ -129,10 +136,10 @@ def _resume(args: argparse.Namespace) -> Checkpoint:
     checkpoint = Checkpoint.load(args.resume)
     trained = Path(checkpoint.meta["scenario_path"])
     if args.scenario.resolve() != trained.resolve():
-        error_console.print(f"[yellow]note:[/] resuming {args.resume}: its own scenario ({trained}, stored in the "
+        print_error("[yellow]note:[/]", f"resuming {args.resume}: its own scenario ({trained}, stored in the "
                             f"checkpoint) is trained on, not {args.scenario}")
     if args.workers is not None and args.workers != checkpoint.workers:
-        error_console.print(f"[yellow]note:[/] resuming {args.resume}: its {checkpoint.workers} worker(s) go on "
+        print_error("[yellow]note:[/]", f"resuming {args.resume}: its {checkpoint.workers} worker(s) go on "
                             f"(--workers {args.workers} applies to a new training)")
     return checkpoint
 

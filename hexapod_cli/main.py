@@ -3,30 +3,58 @@
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
-
-from rich.markup import escape
+from typing import NoReturn
 
 from components.errors import HexapodError
 from cosim.interrupts import exit_code, raise_on_sigterm
 from cosim.versions import package_version
 from hexapod_cli import bench_commands, component_commands, learning_commands, run_commands
-from hexapod_cli.output import error_console
+from hexapod_cli.output import error_console, print_error
 
 Handler = Callable[[argparse.Namespace], int]
 #: The command groups, in the order `hexapod --help` lists them.
 GROUPS = (component_commands, run_commands, bench_commands, learning_commands)
 
 
+#: Options whose value is a range A:B:N that may start with a minus (`--phase -180:90:4`).
+RANGE_OPTIONS = ("--mu", "--phase")
+_RANGE = re.compile(r"^-[0-9.]")
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with usage errors on one line and exit code 1, as every other error (argparse uses 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        print_error("[red]error:[/]", f"{message} (usage: {' '.join(self.format_usage().split()[1:])})")
+        raise SystemExit(1)
+
+
+def normalise_argv(argv: list[str]) -> tuple[list[str], bool]:
+    """(argv with a negative range glued to its option and --debug taken out, whether --debug was anywhere)."""
+    debug = "--debug" in argv
+    out: list[str] = []
+    for token in argv:
+        if token == "--debug":
+            continue
+        if out and out[-1] in RANGE_OPTIONS and _RANGE.match(token):
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out, debug
+
+
 def parser() -> tuple[argparse.ArgumentParser, dict[str, Handler]]:
     """The argument parser and every command's handler by name."""
-    root = argparse.ArgumentParser(
+    root = Parser(
         prog="hexapod",
         description="Hexapod CPG + DDPG locomotion as an FMI 3.0 co-simulation (Ouyang et al. 2021).")
     root.add_argument("--version", action="version", version=f"hexapod {package_version()}")
-    root.add_argument("--debug", action="store_true", help="show the traceback of an unexpected error")
+    root.add_argument("--debug", action="store_true", help="show the traceback of an unexpected error (anywhere "
+                                                            "on the command line)")
     commands = root.add_subparsers(dest="command", metavar="COMMAND")
     handlers: dict[str, Handler] = {}
     for group in GROUPS:
@@ -36,18 +64,20 @@ def parser() -> tuple[argparse.ArgumentParser, dict[str, Handler]]:
 
 def main(argv: list[str] | None = None) -> int:
     root, handlers = parser()
+    argv, debug = normalise_argv(sys.argv[1:] if argv is None else list(argv))
     args = root.parse_args(argv)
+    args.debug = debug
     if args.command is None:
         root.print_help()
-        return 2
+        return 1
     raise_on_sigterm()                  # SIGTERM stops a command as Ctrl-C does (logs closed, checkpoints saved)
     try:
         code = handlers[args.command](args)
         return exit_code() if code == 130 else code      # 143 when SIGTERM stopped it
     except HexapodError as error:
-        error_console.print(f"[red]error:[/] {escape(str(error))}")
+        print_error("[red]error:[/]", str(error))
         for note in getattr(error, "__notes__", []):
-            error_console.print(escape(note))
+            print_error("", note)
         return 1
     except KeyboardInterrupt:
         error_console.print("interrupted")
@@ -56,9 +86,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             error_console.print_exception()
         else:
-            error_console.print(f"[red]internal error:[/] {type(error).__name__}: {escape(str(error))} "
-                                f"({innermost_frame(error)}); this is a bug, please report it with the command you "
-                                "ran (add --debug for the traceback)")
+            print_error("[red]internal error:[/]", f"{type(error).__name__}: {error} ({innermost_frame(error)}); "
+                        "this is a bug, please report it with the command you ran (add --debug for the traceback)")
         return 1
 
 

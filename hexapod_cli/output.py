@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from components.errors import HexapodError
@@ -17,9 +18,20 @@ if TYPE_CHECKING:
     from cosim.run import RunResult
     from cosim.system import System
 
-# Wide enough for the verify table when the output is a file or a pipe (rich defaults to 80 there).
-console = Console(width=None if sys.stdout.isatty() else 160)
-error_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
+# Wide enough for the verify table when the output is a file or a pipe (rich defaults to 80 there). No emoji
+# codes: a range such as 0:90:4 or a user's name must print as typed.
+console = Console(width=None if sys.stdout.isatty() else 160, emoji=False)
+error_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160, emoji=False, highlight=False)
+
+
+def print_error(label: str, message: str) -> None:
+    """One line on stderr whatever the terminal: `label` (markup) then `message` (plain text, never wrapped)."""
+    one_line = "; ".join(part.strip() for part in str(message).splitlines() if part.strip())
+    error_console.print(f"{label} {escape(one_line)}" if label else escape(one_line), soft_wrap=True)
+
+
+def print_warning(message: str) -> None:
+    print_error("[yellow]warning:[/]", message)
 
 
 def writable(path: Path, what: str) -> Path:

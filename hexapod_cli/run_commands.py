@@ -7,7 +7,6 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
-from rich.markup import escape
 from rich.table import Table
 
 from components.errors import HexapodError
@@ -16,6 +15,8 @@ from hexapod_cli.output import (
     console,
     error_console,
     metrics_table,
+    print_error,
+    print_warning,
     writable,
     write_json,
 )
@@ -57,11 +58,11 @@ def command_run(args: argparse.Namespace) -> int:
         system = load_system(args.scenario)
     check_learning_section(system)
     for warning in system.warnings:
-        error_console.print(f"[yellow]warning:[/] {escape(warning)}")
+        print_warning(warning)
     experiment = system.scenario.experiment
     stop = stop_on_grid(experiment, args.stop_time)
     if stop.moved:
-        error_console.print(f"[yellow]note:[/] stop time {stop.requested_s:g} s is off the {experiment.step_s:g} s "
+        print_error("[yellow]note:[/]", f"stop time {stop.requested_s:g} s is off the {experiment.step_s:g} s "
                             f"communication grid; the run stops at {stop.stop_s:.10g} s")
     columns = (TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.fields[t]:.2f} / {task.total} s"),
                TimeRemainingColumn())
@@ -91,12 +92,12 @@ def command_analyze(args: argparse.Namespace) -> int:
     logs = [read_log(path) for path in args.logs]
     for log in logs:
         for warning in log.warnings():
-            error_console.print(f"[yellow]warning:[/] {escape(warning)}")
+            print_warning(warning)
     metrics = []
     for log in logs:
         found, warnings = log_metrics(log)
         for warning in warnings:
-            error_console.print(f"[yellow]warning:[/] {escape(warning)}")
+            print_warning(warning)
         metrics.append(found)
     out = args.out or args.logs[0].with_name(args.logs[0].stem + "-analysis")
     plots = plot_all(logs, out)
@@ -139,7 +140,7 @@ def _analyze_training(args: argparse.Namespace) -> int:
         raise HexapodError("hexapod analyze takes one training log at a time")
     log = read_training_log(args.logs[0])
     for warning in log.warnings:
-        error_console.print(f"[yellow]warning:[/] {escape(warning)}")
+        print_warning(warning)
     metadata, episodes = log.metadata, log.episodes
     if not episodes:
         raise HexapodError(f"{args.logs[0]}: a training log without episodes")

@@ -22,7 +22,8 @@ def test_version_and_help():
             assert listed == {"co-simulation", "master", "2ms", "defaults", "robot", "mujoco", "reset", "training",
                               "ray", "long-run"}, listed
     refused = hexapod("bench", "--only", "nothing")
-    assert refused.returncode == 2 and "invalid choice: 'nothing'" in refused.stderr
+    assert refused.returncode == 1 and "invalid choice: 'nothing'" in refused.stderr     # usage errors exit 1 too
+    assert len(refused.stderr.strip().splitlines()) == 1, refused.stderr
 
 
 def test_build_is_cached(cpg_fmu_path):
@@ -87,3 +88,36 @@ def test_bench_prints_and_writes_every_figure(tmp_path: Path, cpg_fmu_path, robo
         if figure["spread"] is None:                     # a timing or a rate: positive however busy the machine
             assert figure["ours"] > 0, figure
     assert "hexapod bench" in result.stdout
+
+
+def test_an_error_is_one_line_whatever_its_length_and_prints_as_typed(tmp_path: Path):
+    """Issue 19 row 9: with stderr not a terminal rich wrapped errors at 160 columns and rendered :codes: as emoji."""
+    scenario = tmp_path / ("x" * 150) / ":thumbs_up: [bold]A:B:N[/bold].toml"
+    result = hexapod("run", str(scenario))
+    assert result.returncode == 1 and len(result.stderr.strip().splitlines()) == 1, result.stderr
+    assert str(scenario) in result.stderr and "no such file" in result.stderr
+
+
+def test_debug_anywhere_and_a_negative_range_without_equals(tmp_path: Path):
+    """`--debug` after the subcommand and `--phase -180:90:2` parse (before: usage errors, exit 2)."""
+    from tests.helpers import LEARN_FLAT
+
+    result = hexapod("sweep", str(LEARN_FLAT), "--phase", "-180:90:2", "--mu", "1:2:2", "--stop-time", "nan",
+                     "--debug", "--out", str(tmp_path / "sweep"))
+    assert result.returncode == 1 and "stop time nan s must be finite" in result.stderr, result.stderr
+    missing = hexapod("run", str(tmp_path / "missing.toml"), "--debug")
+    assert missing.returncode == 1 and "no such file" in missing.stderr
+
+
+def test_a_log_folder_that_cannot_be_made_is_named_with_its_cause(tmp_path: Path, cpg_fmu_path, robot_fmu_path):
+    """Issue 19 row 9: "no free log name after 1000 tries" for a folder that cannot be made."""
+    from cosim.scenario import load_scenario, scenario_variant
+    from tests.helpers import ROOT
+
+    blocker = tmp_path / "afile"
+    blocker.write_text("")
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(scenario_variant(load_scenario(ROOT / "scenarios" / "tripod_flat.toml"),
+                                         {"logging.directory": str(blocker / "logs")}).text)
+    result = hexapod("run", str(scenario), "--stop-time", "0.1")
+    assert result.returncode == 1 and "the log's folder cannot be made (Not a directory)" in result.stderr, result.stderr

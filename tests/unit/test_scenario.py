@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from components.errors import ScenarioError
@@ -100,3 +102,16 @@ def test_a_huge_file_is_refused(tmp_path):
     path.write_bytes(b"# " + b"x" * 2**20 + b"\n")
     with pytest.raises(ScenarioError, match="a scenario is a small text file"):
         load_scenario(path)
+
+
+@pytest.mark.parametrize("name", ["a\x7fb", "left\u202eright", "zero\u200bwidth", "line\u2028sep", "x" * 201,
+                                  "\u00e9" * 101])
+def test_names_that_would_make_bad_file_names_are_refused(name):
+    """Issue 19 row 10: DEL, U+2028, U+202E and zero-width characters reached log file names."""
+    with pytest.raises(ScenarioError) as error:
+        parse_scenario(f"name = {json.dumps(name)}\n" + VALID.split("\n", 1)[1], "bad.toml")
+    assert error.value.key_path == "name"
+
+
+def test_a_printable_unicode_name_is_accepted():
+    assert parse_scenario('name = "s\u00e9quence_\u6b65\u884c"\n' + VALID.split("\n", 1)[1]).name == "s\u00e9quence_\u6b65\u884c"
