@@ -1,7 +1,7 @@
 """The README's bench tables, written from committed results (never copied by hand): the `hexapod bench --json`
 report, and the learner's-view sub-step study (bench/learning_substep.py).
 
-    hexapod bench --json bench/results/bench.json                                  # one full run
+    hexapod bench --json bench/results/bench.json --force                                  # one full run
     python -m bench.learning_substep --json bench/results/learning_substep.json    # the sub-step study
     python -m bench.readme_table [--report PATH]                                    # rewrite both README tables
 

@@ -29,6 +29,7 @@ from rich.console import Console
 from rich.table import Table
 
 from bench.figures import Figure, value_text
+from cosim.files import refuse_existing, write_new
 
 
 @dataclass(frozen=True)
@@ -143,6 +144,7 @@ def parser() -> argparse.ArgumentParser:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """--json, --quick and --only (also `hexapod bench`'s)."""
     parser.add_argument("--json", type=Path, metavar="PATH", help="also write the figures as JSON")
+    parser.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     parser.add_argument("--quick", action="store_true", help="one repetition of shorter runs (for tests)")
     parser.add_argument("--only", nargs="+", metavar="GROUP", choices=[g.name for g in GROUPS], default=(),
                         help="run only these groups (names below)")
@@ -150,17 +152,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    return run(args.quick, tuple(args.only), args.json)
+    if args.json:
+        refuse_existing(args.json, "the benchmark report", args.force)
+    return run(args.quick, tuple(args.only), args.json, args.force)
 
 
-def run(quick: bool, only: tuple[str, ...], json_path: Path | None) -> int:
+def run(quick: bool, only: tuple[str, ...], json_path: Path | None, overwrite: bool = False) -> int:
     console = Console(width=None if sys.stdout.isatty() else 160)
     with console.status("benchmarking ...") as status:
         report = run_all(quick, progress=lambda label: status.update(f"benchmarking: {label} ..."), only=only)
     print_report(report, console)
     if json_path:
         json_path.parent.mkdir(parents=True, exist_ok=True)
-        json_path.write_text(json.dumps(report, indent=2))
+        write_new(json_path, json.dumps(report, indent=2).encode(), "the benchmark report", overwrite)
     return 0
 
 

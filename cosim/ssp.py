@@ -9,7 +9,6 @@ connection becomes one connection per element.
 from __future__ import annotations
 
 import ctypes
-import os
 import stat
 import xml.etree.ElementTree as ET
 import zipfile
@@ -19,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from components.errors import HexapodError
+from cosim.files import partial_path, place, refuse_existing
 from cosim.scenario import Connection, Endpoint
 from cosim.system import ResolvedComponent, System
 
@@ -121,20 +121,21 @@ def ssd_xml(system: System) -> str:
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
-def export_ssp(system: System, out: Path) -> Path:
-    """Write the SSP archive `out` (.ssp)."""
-    partial = out.with_suffix(out.suffix + ".partial")
+def export_ssp(system: System, out: Path, overwrite: bool = False) -> Path:
+    """Write the SSP archive `out` (.ssp); an existing `out` only if `overwrite` (cosim/files.py)."""
+    refuse_existing(out, "the SSP archive", overwrite)
     fmus = {component.name: scalar_fmu(component) for component in system.components}
+    partial = partial_path(out)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
             archive.writestr("SystemStructure.ssd", ssd_xml(system))
             for name, path in fmus.items():
                 archive.write(path, f"resources/{name}.fmu")
-        os.replace(partial, out)
     except OSError as error:
         partial.unlink(missing_ok=True)
         raise HexapodError(f"{out}: the SSP archive cannot be written ({error.strerror})") from None
+    place(partial, out, "the SSP archive", overwrite)
     return out
 
 

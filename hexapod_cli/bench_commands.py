@@ -25,5 +25,5 @@ def command_bench(args: argparse.Namespace) -> int:
         raise HexapodError("hexapod bench needs the bench extra (MuJoCo, the same-robot baseline): "
                            "pip install -e \".[bench]\"")
     if args.json:
-        writable(args.json, "the benchmark report")        # before minutes of benchmarks, not after them
-    return suite.run(args.quick, tuple(args.only), args.json)
+        writable(args.json, "the benchmark report", args.force)     # before minutes of benchmarks, not after them
+    return suite.run(args.quick, tuple(args.only), args.json, args.force)

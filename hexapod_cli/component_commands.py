@@ -26,6 +26,7 @@ def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[arg
                                              "physical invariants. Prints a table; exits 1 if a check fails.")
     verify.add_argument("target", nargs="?", default="all", help="a component of the registry, or all (default)")
     verify.add_argument("--json", type=Path, metavar="PATH", help="also write the results as JSON")
+    verify.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     verify.add_argument("--basin-samples", type=int, default=40, metavar="N",
                         help="random initial states per gait and topology for the basin check (default 40)")
     return {"build": command_build, "verify": command_verify}
@@ -80,7 +81,7 @@ def command_verify(args: argparse.Namespace) -> int:
         report["components"][name] = {"passed": passed, "checks": [c.as_dict() for c in checks]}
     report["passed"] = all_passed
     if args.json:
-        write_json(args.json, report, "the verification report")
+        write_json(args.json, report, "the verification report", overwrite=args.force)
         console.print(f"results written to {args.json}")
     return 0 if all_passed else 1
 

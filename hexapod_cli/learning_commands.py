@@ -50,6 +50,7 @@ def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[arg
     evaluate.add_argument("--out", type=Path, metavar="LOG", help="run log (default logs/<scenario>-<time>.mcap)")
     evaluate.add_argument("--no-log", action="store_true", help="do not write a log")
     evaluate.add_argument("--json", type=Path, metavar="PATH", help="also write the summary as JSON")
+    evaluate.add_argument("--force", action="store_true", help="overwrite an existing --json file")
 
     sweep = commands.add_parser("sweep", help="fixed-action runs over a grid (velocity and energy surfaces)",
                                 description="Run the scenario at every point of a grid of its two declared "
@@ -62,6 +63,7 @@ def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[arg
     sweep.add_argument("--workers", type=int, default=2, metavar="K", help="parallel processes (default 2)")
     sweep.add_argument("--out", type=Path, metavar="DIR", help="plots (default runs/<name>-sweep)")
     sweep.add_argument("--json", type=Path, metavar="PATH", help="also write the points and the best as JSON")
+    sweep.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     _backend_arguments(sweep, "the grid points")
     return {"train": command_train, "evaluate": command_evaluate, "sweep": command_sweep}
 
@@ -90,7 +92,7 @@ def command_train(args: argparse.Namespace) -> int:
     if args.workers is not None and not 1 <= args.workers <= 256:
         raise HexapodError(f"--workers must be 1 to 256, got {args.workers}")
     if args.json:
-        writable(args.json, "the JSON summary")
+        writable(args.json, "the JSON summary", args.force)
     resume = None
     if args.resume is None:
         with console.status(f"loading {args.scenario} (building FMUs if needed) ..."):
@@ -124,7 +126,8 @@ def command_train(args: argparse.Namespace) -> int:
     if args.json:
         write_json(args.json, {"out": str(out), "checkpoint": str(result.final_checkpoint),
                                "interrupted": result.interrupted, "episodes": result.episodes,
-                               "global_step": result.global_step, "updates": result.updates, "wall_s": result.wall_s})
+                               "global_step": result.global_step, "updates": result.updates,
+                               "wall_s": result.wall_s}, overwrite=args.force)
     return 130 if result.interrupted else 0
 
 
@@ -149,7 +152,7 @@ def command_evaluate(args: argparse.Namespace) -> int:
     from learning.evaluate import evaluate_checkpoint
 
     if args.json:
-        writable(args.json, "the JSON summary")
+        writable(args.json, "the JSON summary", args.force)
     with console.status(f"evaluating {args.checkpoint} ..."):
         system, result, mean_action, termination = evaluate_checkpoint(args.checkpoint, args.scenario, args.out,
                                                                        not args.no_log)
@@ -160,7 +163,7 @@ def command_evaluate(args: argparse.Namespace) -> int:
     console.print(table)
     if args.json:
         write_json(args.json, {**run_summary(system, result), "mean_action": mean_action,
-                               "termination": termination, "checkpoint": str(args.checkpoint)})
+                               "termination": termination, "checkpoint": str(args.checkpoint)}, overwrite=args.force)
     return 0
 
 
@@ -176,7 +179,7 @@ def command_sweep(args: argparse.Namespace) -> int:
     if not 1 <= args.workers <= 256:
         raise HexapodError(f"--workers must be 1 to 256, got {args.workers}")
     if args.json:
-        writable(args.json, "the JSON report")
+        writable(args.json, "the JSON report", args.force)
     system = load_system(args.scenario)
     check_learning_section(system)
     axes = grid_axes(system, args.mu, args.phase)
@@ -207,5 +210,5 @@ def command_sweep(args: argparse.Namespace) -> int:
                   f"(settled {best['settled_velocity_cm_per_s']:.2f}); plots: {', '.join(p.name for p in plots)} "
                   f"in {out} (! = fell)")
     if args.json:
-        write_json(args.json, result)
+        write_json(args.json, result, overwrite=args.force)
     return 0

@@ -13,6 +13,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from components.errors import HexapodError
+from cosim.files import refuse_existing, write_new
 
 if TYPE_CHECKING:
     from cosim.run import RunResult
@@ -34,24 +35,26 @@ def print_warning(message: str) -> None:
     print_error("[yellow]warning:[/]", message)
 
 
-def writable(path: Path, what: str) -> Path:
-    """`path` if a file can be written there (checked before the work that produces it), else HexapodError."""
+def writable(path: Path, what: str, overwrite: bool = False) -> Path:
+    """`path` if a file can be written there (checked before the work that produces it), else HexapodError; an
+    existing file only with `overwrite` (--force)."""
     if path.is_dir():
         raise HexapodError(f"{path}: is a directory; {what} needs a file name")
+    refuse_existing(path, what, overwrite)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise HexapodError(f"{path}: {what} cannot be written there ({error.strerror})") from None
-    if not os.access(path.parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+    if not os.access(path.parent, os.W_OK):
         raise HexapodError(f"{path}: {what} cannot be written there (permission denied)")
     return path
 
 
-def write_json(path: Path, data: object, what: str = "the JSON summary") -> None:
-    try:
-        writable(path, what).write_text(json.dumps(data, indent=2, default=str))
-    except OSError as error:
-        raise HexapodError(f"{path}: {what} cannot be written ({error.strerror})") from None
+def write_json(path: Path, data: object, what: str = "the JSON summary", overwrite: bool = False) -> None:
+    """Write `data` as JSON by way of a partial file: never through a symlink, never half-written, an existing
+    file only with `overwrite`."""
+    text = json.dumps(data, indent=2, default=str).encode()
+    write_new(writable(path, what, overwrite), text, what, overwrite)
 
 
 def metrics_table(title: str, result: RunResult) -> Table:

@@ -29,6 +29,7 @@ def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[arg
     run.add_argument("--stop-time", type=float, metavar="S", help="stop here instead of the scenario's stop time")
     run.add_argument("--out", type=Path, metavar="LOG", help="log file (default logs/<scenario>-<time>.mcap)")
     run.add_argument("--json", type=Path, metavar="SUMMARY", help="also write the summary as JSON")
+    run.add_argument("--force", action="store_true", help="overwrite an existing --json file")
     run.add_argument("--no-log", action="store_true", help="do not write a log")
 
     analyze = commands.add_parser("analyze", help="metrics and plots of one or more run logs",
@@ -43,6 +44,7 @@ def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[arg
                                              "SSP 1.0 archive that other importers (e.g. ecos) can run.")
     export.add_argument("scenario", type=Path, help="scenario file")
     export.add_argument("out", type=Path, metavar="OUT.ssp", help="archive to write")
+    export.add_argument("--force", action="store_true", help="overwrite an existing archive")
     return {"run": command_run, "analyze": command_analyze, "export-ssp": command_export_ssp}
 
 
@@ -53,7 +55,7 @@ def command_run(args: argparse.Namespace) -> int:
     from cosim.system import load_system
 
     if args.json:
-        writable(args.json, "the JSON summary")         # before the run, not after it
+        writable(args.json, "the JSON summary", args.force)         # before the run, not after it
     with console.status(f"loading {args.scenario} (building FMUs if needed) ..."):
         system = load_system(args.scenario)
     check_learning_section(system)
@@ -78,7 +80,7 @@ def command_run(args: argparse.Namespace) -> int:
             return 130
     console.print(metrics_table(f"hexapod run {system.scenario.name}", result))
     if args.json:
-        write_json(args.json, run_summary(system, result))
+        write_json(args.json, run_summary(system, result), overwrite=args.force)
     return 0
 
 
@@ -162,9 +164,9 @@ def command_export_ssp(args: argparse.Namespace) -> int:
     from cosim.ssp import export_ssp
     from cosim.system import load_system
 
-    writable(args.out, "the SSP archive")
+    writable(args.out, "the SSP archive", args.force)
     with console.status(f"exporting {args.scenario} (building scalar-interface FMUs if needed) ..."):
         system = load_system(args.scenario)
-        out = export_ssp(system, args.out)
+        out = export_ssp(system, args.out, overwrite=args.force)
     console.print(f"{system.scenario.name}: SSP written to {out}")
     return 0

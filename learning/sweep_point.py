@@ -32,7 +32,6 @@ def run_point(values: dict[str, float], stop_s: float, system: System | None = N
         mine = {name.split(".", 1)[1]: v for name, v in values.items() if name.split(".", 1)[0] == component.name}
         components.append(dataclasses.replace(component, start_values={**component.start_values, **mine})
                           if mine else component)
-    start_s = system.scenario.experiment.start_s
     stop = stop_on_grid(system.scenario.experiment, stop_s)
     stop_s = stop.stop_s                     # the velocities divide by the time actually run
     half_step = stop.n_steps // 2

@@ -120,4 +120,21 @@ def test_a_log_folder_that_cannot_be_made_is_named_with_its_cause(tmp_path: Path
     scenario.write_text(scenario_variant(load_scenario(ROOT / "scenarios" / "tripod_flat.toml"),
                                          {"logging.directory": str(blocker / "logs")}).text)
     result = hexapod("run", str(scenario), "--stop-time", "0.1")
-    assert result.returncode == 1 and "the log's folder cannot be made (Not a directory)" in result.stderr, result.stderr
+    assert result.returncode == 1, result.stderr
+    assert "the log's folder cannot be made (Not a directory)" in result.stderr, result.stderr
+
+
+@pytest.mark.parametrize("command", [("run", "scenarios/tripod_flat.toml", "--stop-time", "0.1", "--no-log", "--json"),
+                                     ("export-ssp", "scenarios/tripod_flat.toml")])
+def test_an_existing_output_is_refused_before_the_work_and_a_symlink_never_followed(tmp_path: Path, command,
+                                                                                     cpg_fmu_path, robot_fmu_path):
+    """Issue 19 row 10: --json followed a symlink and overwrote its target; export-ssp overwrote its archive."""
+    target = tmp_path / "victim.txt"
+    target.write_text("precious")
+    out = tmp_path / "out"
+    out.symlink_to(target)
+    refused = hexapod(*command, str(out))
+    assert refused.returncode == 1 and "exists already" in refused.stderr and "--force" in refused.stderr
+    forced = hexapod(*command, str(out), "--force", timeout=1200)
+    assert forced.returncode == 0, forced.stderr
+    assert target.read_text() == "precious" and not out.is_symlink() and out.stat().st_size > 100

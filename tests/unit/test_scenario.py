@@ -114,4 +114,5 @@ def test_names_that_would_make_bad_file_names_are_refused(name):
 
 
 def test_a_printable_unicode_name_is_accepted():
-    assert parse_scenario('name = "s\u00e9quence_\u6b65\u884c"\n' + VALID.split("\n", 1)[1]).name == "s\u00e9quence_\u6b65\u884c"
+    name = "s\u00e9quence_\u6b65\u884c"
+    assert parse_scenario(f'name = "{name}"\n' + VALID.split("\n", 1)[1]).name == name
