@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
+import socket
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -37,6 +38,27 @@ from cosim.system import System
 TASK_RETRIES = 3
 
 
+#: How long a cluster's address may take to accept a connection before --address is called unreachable.
+CONNECT_TIMEOUT_S = 5.0
+
+
+def check_reachable(address: str) -> None:
+    """HexapodError unless something accepts a TCP connection at `address` ("host:port" or "ray://host:port";
+    "auto" and "local" are Ray's to resolve). Ray itself retries an unreachable address for minutes."""
+    if address in ("auto", "local"):
+        return
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise HexapodError(f"--address {address}: expected HOST:PORT (or ray://HOST:PORT, auto)")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT_S):
+            pass
+    except OSError as error:
+        cause = error.strerror or type(error).__name__
+        raise HexapodError(f"--address {address}: no Ray cluster answers there ({cause}); start one with `ray start "
+                           "--head`, or leave --address out for a local instance") from None
+
+
 def require_ray(address: str | None = None) -> Any:  # noqa: ANN401 - the ray module
     """Import Ray and connect: to `address` (an existing cluster) or a local instance."""
     try:
@@ -44,6 +66,8 @@ def require_ray(address: str | None = None) -> Any:  # noqa: ANN401 - the ray mo
     except ImportError:
         raise HexapodError('--backend ray needs Ray: pip install -e ".[ray]"') from None
     if not ray.is_initialized():
+        if address:
+            check_reachable(address)
         ray.init(address=address, include_dashboard=False, log_to_driver=False, logging_level="ERROR",
                  runtime_env={"py_modules": _our_packages(), "excludes": ["__pycache__", "*.pyc"]})
     return ray
