@@ -10,11 +10,9 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import functools
 import hashlib
 import json
 import math
-import multiprocessing
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,10 +22,9 @@ import numpy as np
 from components.errors import HexapodError, ScenarioError
 from cosim.scenario import Scenario
 from cosim.system import System, resolve
-from learning.backends import process_start_method
 from learning.config import check_action_inputs, parse_learning
 from learning.output_dir import exclusive
-from learning.sweep_point import init_worker, run_point
+from learning.sweep_pool import run_points
 
 #: Points of one sweep grid (each is a whole run of the scenario).
 MAX_SWEEP_POINTS = 10_000
@@ -119,12 +116,8 @@ def sweep(scenario: Scenario, axes: tuple[Axis, Axis], stop_s: float, workers: i
 
             sweep_points(system, [points[i] for i in todo], stop_s, address,
                          on_result=lambda j, result: arrived(todo[j], result))
-        elif todo:
-            run = functools.partial(run_point, stop_s=stop_s)
-            context = multiprocessing.get_context(process_start_method())
-            with context.Pool(workers, initializer=init_worker, initargs=(scenario,)) as pool:
-                for i, result in zip(todo, pool.imap(run, [points[i] for i in todo]), strict=True):
-                    arrived(i, result)
+        else:
+            run_points(scenario, [(i, points[i]) for i in todo], stop_s, workers, arrived)
         return report(results, axes, stop_s)  # type: ignore[arg-type]
 
 

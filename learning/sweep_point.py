@@ -4,6 +4,7 @@ sweep.py and by the Ray tasks of ray_backend.py)."""
 from __future__ import annotations
 
 import dataclasses
+import tempfile
 
 from cosim.master import Master
 from cosim.run import run_scenario, stop_on_grid
@@ -15,12 +16,15 @@ from learning.period import instance_of_kind
 _WORKER_SYSTEM: System | None = None
 
 
-def init_worker(scenario: Scenario) -> None:
-    """A local worker process's system, resolved once; its Ctrl-C and SIGTERM are the parent's to handle."""
+def init_worker(scenario: Scenario, scratch: str | None = None) -> None:
+    """A local worker process's system, resolved once; its Ctrl-C and SIGTERM are the parent's to handle, and its
+    FMUs are unpacked under `scratch` (the sweep's folder, which the parent removes)."""
     global _WORKER_SYSTEM
     from cosim.interrupts import leave_signals_to_parent
 
     leave_signals_to_parent()
+    if scratch is not None:
+        tempfile.tempdir = scratch
     _WORKER_SYSTEM = resolve(scenario)
 
 

@@ -119,7 +119,7 @@ def test_a_stopped_sweep_ends_and_leaves_no_unpacked_fmus(tmp_path, cpg_fmu_path
                                 str(tmp_path / "sweep")], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True, preexec_fn=interruptible, env={**os.environ, "TMPDIR": str(temp)})
     deadline = time.time() + 120                   # until the workers have unpacked their FMUs and run
-    while len([p for p in temp.iterdir() if p.name.startswith("fmu-")]) < 2 and time.time() < deadline:
+    while len(list(temp.rglob("fmu-*"))) < 2 and time.time() < deadline:         # in the sweep's scratch folder
         time.sleep(0.1)
     time.sleep(2.0)
     assert process.poll() is None, process.communicate()
@@ -127,7 +127,8 @@ def test_a_stopped_sweep_ends_and_leaves_no_unpacked_fmus(tmp_path, cpg_fmu_path
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == code, stderr
     assert "Traceback" not in stderr
-    assert not [p for p in temp.iterdir() if p.name.startswith("fmu-")], "unpacked FMU folders left behind"
+    assert len(list(temp.rglob("fmu-*"))) == 0 and not [p for p in temp.iterdir() if p.name.startswith(
+        ("fmu-", "hexapod-sweep-"))], f"left behind: {list(temp.iterdir())}"
 
 
 def test_bad_learning_sections_are_named(tmp_path):

@@ -1,0 +1,86 @@
+"""The sweep's local worker processes (learning/sweep_pool.py): results in any order, a point's error raised,
+a dead worker an error (multiprocessing.Pool waited for ever), and a stop that ends even a worker that never
+sees its SIGTERM (Pool.terminate hung on one on CI). The workers are forked, so the fakes patched here are
+theirs too."""
+
+from __future__ import annotations
+
+import os
+import signal
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+from components.errors import HexapodError
+from cosim.scenario import load_scenario
+from learning import sweep_pool
+from tests.helpers import LEARN_FLAT
+
+TASKS = [(i, {"cpg.mu": float(i)}) for i in range(6)]
+
+
+@pytest.fixture
+def fake_points(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(sweep_pool, "init_worker", lambda scenario, scratch: setattr(tempfile, "tempdir", scratch))
+    monkeypatch.setattr(sweep_pool, "process_start_method", lambda: "fork")
+
+
+def _run(on_result, workers: int = 2) -> None:
+    sweep_pool.run_points(load_scenario(LEARN_FLAT), TASKS, 1.0, workers, on_result)
+
+
+def test_every_point_arrives_once_and_the_scratch_folder_goes(fake_points, monkeypatch):
+    def point(values: dict, stop_s: float) -> dict:
+        Path(tempfile.mkdtemp(prefix="fmu-")).joinpath("x").write_text("")     # as an unpacked FMU
+        return {"mu": values["cpg.mu"], "pid": os.getpid(), "scratch": tempfile.gettempdir()}
+
+    monkeypatch.setattr(sweep_pool, "run_point", point)
+    got: dict[int, dict] = {}
+    _run(lambda i, result: got.setdefault(i, result))
+    assert sorted(got) == list(range(6)) and all(got[i]["mu"] == i for i in got)
+    assert len({r["pid"] for r in got.values()}) == 2
+    scratch = Path(got[0]["scratch"])
+    assert scratch.name.startswith("hexapod-sweep-") and not scratch.exists()
+
+
+def test_a_points_error_is_raised_in_the_parent(fake_points, monkeypatch):
+    def point(values: dict, stop_s: float) -> dict:
+        if values["cpg.mu"] == 3.0:
+            raise ValueError("bad point")
+        return {}
+
+    monkeypatch.setattr(sweep_pool, "run_point", point)
+    with pytest.raises(HexapodError, match=r"grid point \{'cpg.mu': 3.0\}: ValueError: bad point"):
+        _run(lambda i, result: None)
+
+
+def test_a_worker_that_dies_is_an_error_not_a_hang(fake_points, monkeypatch):
+    def point(values: dict, stop_s: float) -> dict:
+        if values["cpg.mu"] == 2.0:
+            os._exit(3)
+        return {}
+
+    monkeypatch.setattr(sweep_pool, "run_point", point)
+    with pytest.raises(HexapodError, match="died .exit code 3"):
+        _run(lambda i, result: None)
+
+
+def test_a_stop_ends_a_worker_that_ignores_its_sigterm(fake_points, monkeypatch):
+    """The CI hang: a worker whose SIGTERM is taken by another thread never wakes; here it ignores SIGTERM."""
+    def point(values: dict, stop_s: float) -> dict:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if values["cpg.mu"] != 0.0:           # the first point handed out returns, the second never does
+            time.sleep(600)
+        return {}
+
+    def first_result(i: int, result: dict) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweep_pool, "run_point", point)
+    monkeypatch.setattr(sweep_pool, "STOP_GRACE_S", 0.5)
+    started = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        _run(first_result)
+    assert time.monotonic() - started < 60
