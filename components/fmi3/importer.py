@@ -29,6 +29,10 @@ from components.fmi3.raw import VALUE_TYPES, PreparedCall, RawFunctions, library
 
 #: The FMI versions this importer instantiates.
 SUPPORTED_FMI_VERSION = "3.0"
+#: An FMU unpacks into the temp folder once per instance and per worker: bounded, so a crafted archive (a zip
+#: bomb) cannot fill the disk. Ours are 1.4 MB (robot) and 0.4 MB (CPG) in 21 and 11 files.
+MAX_FMU_UNPACKED_BYTES = 2**30
+MAX_FMU_FILES = 10_000
 
 
 @dataclass(frozen=True)
@@ -109,6 +113,21 @@ def check_importable(description: ModelDescription, where: str) -> None:
         raise ImporterError(f"{where}: the FMU has no Co-Simulation interface")
 
 
+def check_archive(fmu_path: Path) -> None:
+    """ImporterError unless the archive unpacks to at most MAX_FMU_UNPACKED_BYTES in at most MAX_FMU_FILES files.
+    The sizes are the archive's own (its central directory): zipfile never unpacks more than an entry declares."""
+    try:
+        with zipfile.ZipFile(fmu_path) as archive:
+            entries = archive.infolist()
+    except (OSError, zipfile.BadZipFile) as error:
+        raise ImporterError(f"{fmu_path}: not a readable FMU archive ({error})") from None
+    unpacked = sum(entry.file_size for entry in entries)
+    if len(entries) > MAX_FMU_FILES or unpacked > MAX_FMU_UNPACKED_BYTES:
+        raise ImporterError(f"{fmu_path}: unpacks to {unpacked / 2**20:.0f} MiB in {len(entries)} files; an FMU may "
+                            f"unpack to at most {MAX_FMU_UNPACKED_BYTES // 2**20} MiB in {MAX_FMU_FILES} files (it "
+                            "is unpacked once per instance and per worker)")
+
+
 class FmuInstance:
     """An instantiated FMU. `get`/`set` by name; raises FmuCallError with the FMU's log messages.
 
@@ -127,6 +146,7 @@ class FmuInstance:
         self._slave: FMU3Slave | None = None
         self._unzip_dir = tempfile.mkdtemp(prefix=f"fmu-{self.name}-")
         try:
+            check_archive(self.path)
             extract(str(self.path), self._unzip_dir)
             self._slave = FMU3Slave(guid=self.description.instantiationToken, unzipDirectory=self._unzip_dir,
                                     modelIdentifier=identifier, instanceName=self.name)

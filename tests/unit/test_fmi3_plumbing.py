@@ -39,3 +39,29 @@ def test_model_description_roundtrip(tmp_path: Path):
                                                              "limb_phase_error", "in_transition"}
 
 
+
+
+def test_an_archive_that_unpacks_too_large_or_too_many_is_refused(tmp_path, monkeypatch):
+    """Issue 19 row 7: a compressed FMU that unpacked to 3 GiB was unpacked in full, per instance and worker."""
+    import zipfile
+
+    from components.errors import ImporterError
+    from components.fmi3 import importer
+
+    bomb = tmp_path / "bomb.fmu"
+    with zipfile.ZipFile(bomb, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("binaries/x86_64-linux/big.so", b"\0" * 4_000_000)     # 4 MB of zeros: about 4 kB packed
+        archive.writestr("modelDescription.xml", b"<fmiModelDescription/>")
+    assert bomb.stat().st_size < 20_000
+    importer.check_archive(bomb)                                                  # within the shipped bounds
+    monkeypatch.setattr(importer, "MAX_FMU_UNPACKED_BYTES", 2**20)
+    with pytest.raises(ImporterError, match="unpacks to 4 MiB in 2 files; an FMU may unpack to at most 1 MiB"):
+        importer.check_archive(bomb)
+    monkeypatch.setattr(importer, "MAX_FMU_UNPACKED_BYTES", 2**30)
+    monkeypatch.setattr(importer, "MAX_FMU_FILES", 1)
+    with pytest.raises(ImporterError, match="in 2 files"):
+        importer.check_archive(bomb)
+    not_zip = tmp_path / "not.fmu"
+    not_zip.write_bytes(b"plain text")
+    with pytest.raises(ImporterError, match="not a readable FMU archive"):
+        importer.check_archive(not_zip)
