@@ -61,6 +61,7 @@ class McapLog:
         self.transforms_decimation = config.transforms_decimation
         self._sequence = 0
         self._closed = False
+        self._failed = False
         self._points = 0
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -142,8 +143,13 @@ class McapLog:
 
     def _write(self, channel_id: int, time_s: float, message: object) -> None:
         stamp = ns(time_s)
-        self._writer.add_message(channel_id, stamp, orjson.dumps(message, option=orjson.OPT_SERIALIZE_NUMPY), stamp,
-                                 self._sequence)
+        try:
+            self._writer.add_message(channel_id, stamp, orjson.dumps(message, option=orjson.OPT_SERIALIZE_NUMPY),
+                                     stamp, self._sequence)
+        except OSError as error:            # a full disk, a file size limit: the run ends with this error
+            self._failed = True
+            raise LogError(f"{self.path}: the log cannot be written at t = {time_s:.3f} s ({error.strerror}); it "
+                           "holds the run up to its last complete chunk (hexapod analyze reads it)") from None
         self._sequence += 1
 
     def write_point(self, time_s: float, sampler: Sampler) -> None:
@@ -169,10 +175,19 @@ class McapLog:
         if self._closed:
             return
         self._closed = True
+        failure: OSError | None = None
         try:
-            self._writer.finish()
-        finally:
+            if not self._failed:            # after a failed write the file ends where the disk did
+                self._writer.finish()
+        except OSError as error:
+            failure = error
+        try:
             self._file.close()
+        except OSError as error:
+            failure = failure or error
+        if failure is not None and not self._failed:
+            raise LogError(f"{self.path}: the log cannot be finished ({failure.strerror}); it holds the run up to "
+                           "its last complete chunk (hexapod analyze reads it)")
 
     def __enter__(self) -> McapLog:
         return self

@@ -76,6 +76,7 @@ class TrainingLog:
             self._update = self._channel(UPDATE_TOPIC, UPDATE_SCHEMA)
         self._sequence = 0
         self._closed = False
+        self._failed = False
 
     def _channel(self, topic: str, schema: dict) -> int:
         schema_id = self._writer.register_schema(schema["title"], "jsonschema", json.dumps(schema).encode())
@@ -83,10 +84,15 @@ class TrainingLog:
 
     def _write(self, channel: int, time_s: float, message: dict) -> None:
         stamp = ns(time_s)
-        self._writer.add_message(channel, stamp, orjson.dumps(message, option=orjson.OPT_SERIALIZE_NUMPY), stamp,
-                                 self._sequence)
+        try:
+            self._writer.add_message(channel, stamp, orjson.dumps(message, option=orjson.OPT_SERIALIZE_NUMPY),
+                                     stamp, self._sequence)
+            self._file.flush()  # a chunk the writer just closed reaches the file (a no-op otherwise): SIGKILL-safe
+        except OSError as error:            # a full disk: the training ends with this error
+            self._failed = True
+            raise LogError(f"{self.path}: the training log cannot be written ({error.strerror}); it holds the "
+                           "episodes up to its last complete chunk") from None
         self._sequence += 1
-        self._file.flush()      # a chunk the writer just closed reaches the file (a no-op otherwise): SIGKILL-safe
 
     def episode(self, time_s: float, record: dict) -> None:
         self._write(self._episode, time_s, record)
@@ -98,11 +104,19 @@ class TrainingLog:
         if self._closed:
             return
         self._closed = True
+        failure: OSError | None = None
         with deferred_interrupts():
             try:
-                self._writer.finish()
-            finally:
+                if not self._failed:
+                    self._writer.finish()
+            except OSError as error:
+                failure = error
+            try:
                 self._file.close()
+            except OSError as error:
+                failure = failure or error
+        if failure is not None and not self._failed:
+            raise LogError(f"{self.path}: the training log cannot be finished ({failure.strerror})")
 
     def __enter__(self) -> TrainingLog:
         return self

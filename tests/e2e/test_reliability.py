@@ -131,3 +131,21 @@ def test_a_long_run_keeps_flat_memory(cpg_fmu_path, robot_fmu_path):
 
     minute, hour = peak_resident_kb(60.0), peak_resident_kb(3600.0)
     assert hour <= 1.3 * minute, (minute, hour)
+
+
+def test_a_full_disk_during_a_run_is_one_line_and_the_log_reads_up_to_it(tmp_path, cpg_fmu_path, robot_fmu_path):
+    """Issue 19 row 7: a full disk was an internal error. RLIMIT_FSIZE (EFBIG) stands in for ENOSPC; it is above
+    the robot binary's 1.1 MB so the FMU still unpacks."""
+    import resource
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (1_600_000, resource.getrlimit(resource.RLIMIT_FSIZE)[1]))
+
+    log_path = tmp_path / "full.mcap"
+    result = subprocess.run([sys.executable, "-m", "hexapod_cli", "run", "scenarios/tripod_flat.toml", "--stop-time",
+                             "30", "--out", str(log_path)], capture_output=True, text=True, cwd=ROOT,
+                            preexec_fn=limit, timeout=600)
+    assert result.returncode == 1 and "internal error" not in result.stderr, result.stderr
+    assert "the log cannot be written at t = " in result.stderr and "File too large" in result.stderr
+    log = read_log(log_path)
+    assert log.truncated and log.series["/robot/base"].times_s[-1] > 1.0

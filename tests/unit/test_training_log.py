@@ -64,3 +64,24 @@ def test_a_run_log_is_not_a_training_log(tmp_path: Path):
         writer.add_metadata("scenario", {"name": "tripod_flat"})
         writer.finish()
     assert not is_training_log(path) and not is_training_log(tmp_path / "missing.mcap")
+
+
+def test_a_full_disk_is_a_log_error_and_the_episodes_before_it_stay(tmp_path: Path):
+    """Issue 19 row 7: the file size limit (RLIMIT_FSIZE, as a full disk: EFBIG) stands in for ENOSPC."""
+    import resource
+
+    from components.errors import LogError
+
+    path = tmp_path / "training.mcap"
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    log = TrainingLog(path, {"scenario_path": "learn.toml"})
+    resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, hard))
+    try:
+        with pytest.raises(LogError, match="the training log cannot be written .File too large"):
+            for number in range(1, 10_000):
+                log.episode(float(number), _episode(number))
+        log.close()                                   # quiet: the error above is the one to report
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+    episodes = [e["episode"] for e in read_training_log(path).episodes]
+    assert episodes == list(range(1, len(episodes) + 1)) and len(episodes) > 20
