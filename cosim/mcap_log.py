@@ -28,6 +28,8 @@ from cosim.master import MasterEvent
 from cosim.system import System
 from cosim.versions import package_version
 
+#: Bytes of a message record besides its data (opcode, length, channel, sequence, two times) and its index entry.
+MESSAGE_OVERHEAD_BYTES = 1 + 8 + 2 + 4 + 8 + 8 + 16
 #: 256 kB chunks: a crash loses at most the last quarter megabyte of data.
 CHUNK_SIZE_BYTES = 256 * 1024
 #: Packages whose versions go into the "run" metadata.
@@ -163,6 +165,17 @@ class McapLog:
                 if message is not None:
                     self._write(channel_id, time_s, message)
         self._points += 1
+
+    def point_bytes(self, time_s: float, sampler: Sampler) -> float:
+        """Uncompressed bytes one logged point adds (its messages' JSON and record headers; the extra topics
+        averaged over their decimation), from the sampler's last read: for the log's expected size."""
+        def size(message: object) -> int:
+            return len(orjson.dumps(message, option=orjson.OPT_SERIALIZE_NUMPY)) + MESSAGE_OVERHEAD_BYTES
+
+        channels = sum(size(sampler.message(channel)) for channel in self.channels)
+        extras = (size(m) for _, instance, topic in self._streams
+                  if (m := topic.message(sampler.views(instance), time_s)) is not None)
+        return channels + sum(extras) / self.transforms_decimation
 
     def events(self, events: Iterable[MasterEvent]) -> None:
         for event in events:

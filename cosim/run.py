@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime
 import math
+import shutil
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -23,6 +24,40 @@ from cosim.system import System
 PROGRESS_EVERY_STEPS = 25
 #: Default log names get a counter appended when the name is taken (by another run of the same second).
 MAX_NAME_ATTEMPTS = 1000
+#: A run whose log is expected to be larger is refused unless asked (`hexapod run --large-log`): the default
+#: logging of tripod_flat writes 146 kB per simulated second (LZ4), so 10 GB is about 19 h of it.
+MAX_LOG_BYTES = 10e9
+#: Compressed size over `McapLog.point_bytes`' uncompressed estimate, measured per point (2 s against 8 s runs of
+#: tripod_flat and hill_course_supervised, default channels): 0.57-0.62 (LZ4), 0.33-0.36 (zstd), 1.20-1.22 (none:
+#: the indexes and chunk records on top).
+COMPRESSION_RATIO = {"lz4": 0.60, "zstd": 0.35, "none": 1.21}
+
+
+def expected_log_bytes(point_bytes: float, stop: StopTime, decimation: int, compression: str) -> float:
+    """About how large a run's log will be: `point_bytes` (McapLog.point_bytes) at every logged point."""
+    return point_bytes * (stop.n_steps // decimation + 1) * COMPRESSION_RATIO[compression]
+
+
+def size_text(size_bytes: float) -> str:
+    """1.52e11 -> '152 GB', 3.05e6 -> '3.05 MB' (decimal units, as disks are sold)."""
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if size_bytes >= scale:
+            return f"{size_bytes / scale:.3g} {unit}"
+    return f"{size_bytes:.0f} B"
+
+
+def _check_log_size(writer: McapLog, expected: float, max_log_bytes: float | None) -> None:
+    """LogError (after removing the empty log) if the log would pass `max_log_bytes` or the disk's free space."""
+    free = shutil.disk_usage(writer.path.parent).free
+    problem = (f"more than the {size_text(max_log_bytes)} a run may log without --large-log"
+               if max_log_bytes is not None and expected > max_log_bytes else
+               f"more than the {size_text(free)} free on its disk" if expected > free else None)
+    if problem is None:
+        return
+    writer.close()
+    writer.path.unlink(missing_ok=True)
+    raise LogError(f"{writer.path}: the log would be about {size_text(expected)}, {problem}; shorten the run, log "
+                   "fewer channels or raise logging.decimation, or run with --no-log")
 
 
 @dataclass(frozen=True)
@@ -102,7 +137,8 @@ class Interrupted(Exception):  # noqa: N818 - a signal, not an error
 
 def run_scenario(system: System, stop_s: float | None = None, log_path: Path | None = None, log: bool = True,
                  progress: Callable[[float], None] | None = None,
-                 controller: Callable[[Master], bool] | None = None) -> RunResult:
+                 controller: Callable[[Master], bool] | None = None, max_log_bytes: float | None = MAX_LOG_BYTES,
+                 on_log_size: Callable[[float], None] | None = None) -> RunResult:
     """Run from the scenario's start to `stop_s` (default: its stop time, moved up to the grid); log to
     `log_path` (default: a new name in logs/) if `log`. `controller(master)` is called at every
     communication point before the step (after it is logged): it may set inputs, and True ends the run there.
@@ -110,7 +146,8 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
     (a MasterError) as a regular, logged end, the failure recorded as an event, instead of raising.
 
     The log is finished on every way out, with every master event; Ctrl-C raises Interrupted after
-    closing it."""
+    closing it. Before the first step the log's size is estimated (`on_log_size(bytes)` hears it): past
+    `max_log_bytes` (None: no bound) or the disk's free space the run is refused, and its empty log removed."""
     stop = stop_on_grid(system.scenario.experiment, stop_s)
     log = log and system.scenario.logging.enabled
     decimation = system.scenario.logging.decimation
@@ -122,6 +159,17 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
                 writer = open_log(system, master, log_path) if log else None
             sampler = Sampler(master.instances, [c for r in system.components for c in r.channels],
                               writer.stream_variables() if writer else None)
+            if writer:
+                sampler.read()
+                expected = expected_log_bytes(writer.point_bytes(master.time_s, sampler), stop, decimation,
+                                              system.scenario.logging.compression)
+                if on_log_size:
+                    on_log_size(expected)
+                try:
+                    _check_log_size(writer, expected, max_log_bytes)
+                except LogError:
+                    writer = None                  # closed and removed: nothing of the run is in it
+                    raise
             metrics = LiveMetrics(system, sampler)
             started = time.perf_counter()
             events: list[MasterEvent] = []

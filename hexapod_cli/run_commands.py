@@ -30,6 +30,8 @@ def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[arg
     run.add_argument("--out", type=Path, metavar="LOG", help="log file (default logs/<scenario>-<time>.mcap)")
     run.add_argument("--json", type=Path, metavar="SUMMARY", help="also write the summary as JSON")
     run.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    run.add_argument("--large-log", action="store_true", help="log even when the log is expected to pass 10 GB "
+                                                              "(the size is estimated before the first step)")
     run.add_argument("--no-log", action="store_true", help="do not write a log")
 
     analyze = commands.add_parser("analyze", help="metrics and plots of one or more run logs",
@@ -51,7 +53,7 @@ def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[arg
 def command_run(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from cosim.run import Interrupted, run_scenario, run_summary, stop_on_grid
+    from cosim.run import MAX_LOG_BYTES, Interrupted, run_scenario, run_summary, stop_on_grid
     from cosim.system import load_system
 
     if args.json:
@@ -72,7 +74,8 @@ def command_run(args: argparse.Namespace) -> int:
         task = bar.add_task(system.scenario.name, total=stop.stop_s - experiment.start_s, t=0.0)
         try:
             result = run_scenario(system, stop.stop_s, args.out, not args.no_log,
-                                  progress=lambda t: bar.update(task, completed=t - experiment.start_s, t=t))
+                                  progress=lambda t: bar.update(task, completed=t - experiment.start_s, t=t),
+                                  max_log_bytes=None if args.large_log else MAX_LOG_BYTES, on_log_size=_log_size)
         except Interrupted as interrupt:
             bar.stop()
             where = f"; log closed: {interrupt.log_path}" if interrupt.log_path else ""
@@ -82,6 +85,17 @@ def command_run(args: argparse.Namespace) -> int:
     if args.json:
         write_json(args.json, run_summary(system, result), overwrite=args.force)
     return 0
+
+
+#: From this expected size on, `hexapod run` says how large its log will be before it starts.
+NOTE_LOG_BYTES = 100e6
+
+
+def _log_size(expected: float) -> None:
+    from cosim.run import size_text
+
+    if expected >= NOTE_LOG_BYTES:
+        print_error("[yellow]note:[/]", f"the log will be about {size_text(expected)}")
 
 
 def command_analyze(args: argparse.Namespace) -> int:
