@@ -18,7 +18,6 @@ from hexapod_cli.output import (
     check_learning_section,
     console,
     metrics_table,
-    print_error,
     writable,
     write_json,
 )
@@ -132,18 +131,24 @@ def command_train(args: argparse.Namespace) -> int:
 
 
 def _resume(args: argparse.Namespace) -> Checkpoint:
-    """The checkpoint to continue (read once): its own training goes on; say so when the command line names
-    another scenario or worker count."""
+    """The checkpoint to continue (read once): its own training goes on, so the command line must name the scenario
+    it trained (the same text) and, if given, its worker count; anything else is refused, not ignored."""
     from learning.checkpoint import Checkpoint
 
     checkpoint = Checkpoint.load(args.resume)
-    trained = Path(checkpoint.meta["scenario_path"])
-    if args.scenario.resolve() != trained.resolve():
-        print_error("[yellow]note:[/]", f"resuming {args.resume}: its own scenario ({trained}, stored in the "
-                            f"checkpoint) is trained on, not {args.scenario}")
+    trained = checkpoint.meta["scenario_path"]
+    try:
+        named = args.scenario.read_text()
+    except (OSError, UnicodeDecodeError) as error:
+        raise HexapodError(f"{args.scenario}: cannot be read ({getattr(error, 'strerror', None) or error}); "
+                           f"--resume {args.resume} goes on training {trained}, name that scenario") from None
+    if named != checkpoint.meta["scenario_text"]:
+        raise HexapodError(f"{args.scenario} is not the scenario {args.resume} was trained on ({trained}, whose text "
+                           "the checkpoint holds); a resumed training goes on with its own scenario: name it, or start "
+                           "a new training without --resume")
     if args.workers is not None and args.workers != checkpoint.workers:
-        print_error("[yellow]note:[/]", f"resuming {args.resume}: its {checkpoint.workers} worker(s) go on "
-                            f"(--workers {args.workers} applies to a new training)")
+        raise HexapodError(f"--workers {args.workers}: {args.resume} was trained with {checkpoint.workers} worker(s) "
+                           "and goes on with them (its exact continuation needs them); leave --workers out")
     return checkpoint
 
 

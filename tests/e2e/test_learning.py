@@ -186,6 +186,12 @@ def test_a_stopped_training_saves_a_checkpoint_that_resumes(tmp_path, cpg_fmu_pa
                      "--episodes", str(len(done) + 1),
                      "--out", str(tmp_path / "resumed"))
     assert result.returncode == 0, result.stdout + result.stderr
+    # issue 19 row 10: another (or a missing) scenario and another worker count were ignored with exit 0
+    for extra, said in (((str(LEARN_FLAT),), "is not the scenario"), ((str(tmp_path / "gone.toml"),), "cannot be read"),
+                        ((str(scenario), "--workers", "2"), "leave --workers out")):
+        refused = hexapod("train", *extra, "--resume", str(out / "interrupted.safetensors"), "--episodes",
+                          str(len(done) + 1), "--out", str(tmp_path / "refused"))
+        assert refused.returncode == 1 and said in refused.stderr, refused.stderr
 
 
 def test_evaluate_ends_on_a_failed_step_like_the_env(four_episodes, tmp_path):
