@@ -200,6 +200,8 @@ def command_sweep(args: argparse.Namespace) -> int:
         make_folder(out, "sweep")
         result = sweep(system.scenario, axes, stop, args.workers, lambda n, total: bar.update(task, completed=n),
                        args.backend, args.address, store=out / "points.jsonl")
+    for note in result.get("notes", []):
+        print_error("[yellow]note:[/]", note)
     plots = plot_sweep(result, out)
     table = Table(title=f"hexapod sweep {system.scenario.name}: forward velocity (cm/s), {stop:g} s runs")
     first, second = axes

@@ -13,6 +13,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -118,7 +119,26 @@ def sweep(scenario: Scenario, axes: tuple[Axis, Axis], stop_s: float, workers: i
                          on_result=lambda j, result: arrived(todo[j], result))
         else:
             run_points(scenario, [(i, points[i]) for i in todo], stop_s, workers, arrived)
-        return report(results, axes, stop_s)  # type: ignore[arg-type]
+        result = report(results, axes, stop_s)  # type: ignore[arg-type]
+        if writer and writer.note:
+            result["notes"] = [writer.note]
+        return result
+
+
+def _free_name(path: Path, stem: str) -> Path:
+    """path's folder / stem[-n] + path's suffix, the first that does not exist."""
+    for attempt in range(10_000):
+        candidate = path.with_name(f"{stem}{f'-{attempt}' if attempt else ''}{path.suffix}")
+        if not candidate.exists():
+            return candidate
+    raise HexapodError(f"{path.parent}: no free name for the replaced sweep points")
+
+
+def _json_line(line: str) -> object:
+    try:
+        return json.loads(line)
+    except ValueError:
+        return None
 
 
 class _Store:
@@ -126,8 +146,9 @@ class _Store:
 
     def __init__(self, path: Path, header: dict, results: list[dict | None]) -> None:
         self.path = path
-        lines = path.read_text().splitlines() if path.exists() else []
-        if lines and json.loads(lines[0]) == header:
+        self.note: str | None = None
+        lines = path.read_text(errors="replace").splitlines() if path.exists() else []
+        if lines and _json_line(lines[0]) == header:
             for line in lines[1:]:
                 try:
                     entry = json.loads(line)
@@ -138,6 +159,11 @@ class _Store:
                     results[index] = result
         else:
             path.parent.mkdir(parents=True, exist_ok=True)
+            if lines:             # another sweep's points (or a damaged header): kept, never overwritten
+                kept = _free_name(path, f"{path.stem}-replaced-{time.strftime('%Y%m%dT%H%M%S')}")
+                path.rename(kept)
+                self.note = (f"{path} held another sweep's {len(lines) - 1} point(s) (its scenario, FMUs, grid or "
+                             f"stop time differ); moved to {kept.name}, this sweep starts over")
             path.write_text(json.dumps(header) + "\n")
 
     def add(self, index: int, result: dict) -> None:

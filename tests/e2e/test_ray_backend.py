@@ -73,6 +73,11 @@ def test_an_interrupted_sweep_continues_from_its_points(tmp_path, cpg_fmu_path, 
     assert seen[0] == 2 and _without_timings(again) == _without_timings(whole)
     other = sweep(flat, axes, 3.0, workers=1, store=store, progress=lambda n, total: seen.append(n))
     assert other["stop_s"] == 3.0 and seen[-5] == 0                     # another stop time: started over
+    kept = [p for p in tmp_path.iterdir() if p.name.startswith("points-replaced-")]  # the other sweep's points kept
+    assert len(kept) == 1 and len(kept[0].read_text().splitlines()) == 5 and "moved to" in other["notes"][0]
+    store.write_text("{not json\n")                                      # a damaged header: kept aside too
+    assert sweep(flat, axes, 3.0, workers=1, store=store)["notes"]
+    assert len([p for p in tmp_path.iterdir() if p.name.startswith("points-replaced-")]) == 2   # neither lost
 
 
 def test_training_on_ray_actors_is_the_local_training(local_ray, tmp_path, cpg_fmu_path, robot_fmu_path):
