@@ -18,6 +18,7 @@ from hexapod_cli.output import (
     check_learning_section,
     console,
     metrics_table,
+    print_error,
     writable,
     write_json,
 )
