@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import orjson
 from mcap.records import Attachment, Channel, Message, Metadata, Schema
 
 from components.errors import LogError
@@ -58,24 +59,80 @@ class LogData:
                                described.get("start_values", {}))
 
 
+#: Rows a SeriesBuilder column starts with; it doubles when full (at most half of it unused).
+FIRST_ROWS = 256
+
+
+class _Column:
+    """One field's values, row by row into an array that doubles when full: booleans, integers (int64, widened to
+    float64 if a float comes) or floats, each of one shape; anything else makes the column unusable (`bad`)."""
+
+    def __init__(self, first: np.ndarray) -> None:
+        self.shape, self.kind = first.shape, first.dtype.kind
+        self.bad = first.dtype.kind not in "biuf"
+        self.array = np.empty((FIRST_ROWS, *self.shape), self.dtype()) if not self.bad else np.empty(0)
+
+    def dtype(self) -> type:
+        return bool if self.kind == "b" else np.int64 if self.kind in "iu" else np.float64
+
+    def put(self, row: int, value: object) -> None:
+        array = np.asarray(value)
+        kind = array.dtype.kind
+        if array.shape != self.shape or kind not in "biuf" or (kind == "b") != (self.kind == "b"):
+            self.bad = True
+            return
+        if kind == "f" and self.kind in "iu":            # an integer field that turns out to hold floats
+            self.kind = "f"
+            self.array = self.array.astype(np.float64)
+        if row == len(self.array):
+            grown = np.empty((2 * row, *self.shape), self.dtype())
+            grown[:row] = self.array
+            self.array = grown
+        self.array[row] = array
+
+    def values(self, rows: int) -> np.ndarray:
+        return self.array[:rows].copy() if rows < len(self.array) else self.array
+
+
+class SeriesBuilder:
+    """One channel's messages stacked as they are read (about 8 bytes a value, against about 1 kB a decoded message
+    kept whole): the fields of the first message are the series' fields; a message missing one (a cut-off write) is
+    left out; a field that is not numbers of one shape in every message (a foreign writer's) is left out, named in
+    `left_out`."""
+
+    def __init__(self) -> None:
+        self.names: list[str] | None = None
+        self.columns: dict[str, _Column] = {}
+        self.times: list[float] = []
+
+    def add(self, time_s: float, message: dict) -> None:
+        if self.names is None:
+            self.names = list(message)
+            self.columns = {name: _Column(np.asarray(message[name])) for name in self.names}
+        if any(name not in message for name in self.names):
+            return
+        row = len(self.times)
+        for name, column in self.columns.items():
+            if not column.bad:
+                column.put(row, message[name])
+        self.times.append(time_s)
+
+    @property
+    def left_out(self) -> list[str]:
+        return [name for name, column in self.columns.items() if column.bad]
+
+    def series(self) -> Series:
+        rows = len(self.times)
+        return Series(np.array(self.times), {name: column.values(rows) for name, column in self.columns.items()
+                                             if not column.bad})
+
+
 def series_from_messages(rows: list[tuple[float, dict]]) -> tuple[Series, list[str]]:
-    """Stack (time, message) rows into float arrays; a row missing a field (a cut-off write) ends the series
-    there. A field that is not numbers of one shape in every row (a foreign writer's) is left out, named in
-    the second item."""
-    names = list(rows[0][1]) if rows else []
-    complete = [(t, m) for t, m in rows if all(n in m for n in names)]
-    times = np.array([t for t, _ in complete])
-    signals, left_out = {}, []
-    for name in names:
-        try:
-            values = np.array([message[name] for _, message in complete])
-        except (ValueError, TypeError):       # ragged
-            values = None
-        if values is None or values.dtype.kind not in "biuf":      # booleans and integers keep their type
-            left_out.append(name)
-            continue
-        signals[name] = values
-    return Series(times, signals), left_out
+    """(Series, the fields left out) of (time, message) rows (SeriesBuilder)."""
+    builder = SeriesBuilder()
+    for time_s, message in rows:
+        builder.add(time_s, message)
+    return builder.series(), builder.left_out
 
 
 def _json_object(text: str) -> dict:
@@ -96,7 +153,7 @@ def read_log(path: Path | str) -> LogData:
     log = LogData(path)
     schemas: dict[int, str] = {}
     channels: dict[int, str] = {}
-    rows: dict[str, list[tuple[float, dict]]] = {}
+    builders: dict[str, SeriesBuilder] = {}
     unreadable: dict[str, int] = {}
     scan = McapScan(path)
     for record in scan.records():
@@ -114,7 +171,7 @@ def read_log(path: Path | str) -> LogData:
             elif topic == EVENTS_TOPIC:
                 log.events.append({"time_s": record.log_time / 1e9, **message})
             else:
-                rows.setdefault(topic, []).append((record.log_time / 1e9, message))
+                builders.setdefault(topic, SeriesBuilder()).add(record.log_time / 1e9, message)
         elif isinstance(record, Metadata):
             log.metadata[record.name] = dict(record.metadata)
         elif isinstance(record, Attachment):
@@ -122,8 +179,8 @@ def read_log(path: Path | str) -> LogData:
     log.truncated = not scan.complete
     log.damage = [str(d) for d in scan.damage] + [f"{n} message(s) on {topic} are not JSON objects; skipped"
                                                   for topic, n in unreadable.items()]
-    for topic, topic_rows in rows.items():
-        log.series[topic], left_out = series_from_messages(topic_rows)
+    for topic, builder in builders.items():
+        log.series[topic], left_out = builder.series(), builder.left_out
         if left_out:
             log.damage.append(f"{topic}: field(s) {', '.join(left_out)} are not numbers of one shape in every "
                               "message; left out")
@@ -132,7 +189,10 @@ def read_log(path: Path | str) -> LogData:
 
 def _message(data: bytes) -> dict | None:
     try:
-        message = json.loads(data)
-    except ValueError:
-        return None
+        message = orjson.loads(data)
+    except orjson.JSONDecodeError:
+        try:
+            message = json.loads(data)       # NaN and Infinity, which a foreign writer may use and orjson refuses
+        except ValueError:
+            return None
     return message if isinstance(message, dict) else None

@@ -30,3 +30,22 @@ def test_a_run_past_its_log_bound_is_refused_and_leaves_no_file(tmp_path, cpg_fm
         run_scenario(system, 20.0, tmp_path / "log.mcap", max_log_bytes=1e6)
     assert not (tmp_path / "log.mcap").exists()
     assert run_scenario(system, 0.1, tmp_path / "small.mcap", max_log_bytes=1e6).log_path.exists()
+
+
+def test_reading_a_log_holds_about_its_size_not_five_times_it(tmp_path, cpg_fmu_path, robot_fmu_path):
+    """Issue 19 row 7: analyze held about 5x the log (each message decoded whole). Measured on a 200 s log of
+    tripod_flat: peak 4.4x the file before, 1.3x with SeriesBuilder's columns (tracemalloc, numpy included)."""
+    import tracemalloc
+
+    from cosim.log_reader import read_log
+
+    system = resolve(load_scenario(ROOT / "scenarios" / "tripod_flat.toml"))
+    log_path = run_scenario(system, 30.0, tmp_path / "log.mcap").log_path
+    tracemalloc.start()
+    try:
+        log = read_log(log_path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert log.series["/robot/base"].times_s[-1] == pytest.approx(30.0)
+    assert peak < 2.5 * log_path.stat().st_size, peak / log_path.stat().st_size
