@@ -72,7 +72,9 @@ def _fmu_path(config: ComponentConfig, scenario: Scenario, key: str) -> Path:
         raise ScenarioError(str(scenario.path), key, f"'{config.fmu}' is neither a component "
                             f"({', '.join(COMPONENTS)}){hint} nor an .fmu file")
     if not path.is_file():
-        raise ScenarioError(str(scenario.path), key, f"FMU file {path} does not exist")
+        what = ("is a directory (an unpacked FMU?); name the .fmu archive" if path.is_dir() else
+                "is not a regular file" if path.exists() else "does not exist")
+        raise ScenarioError(str(scenario.path), key, f"FMU file {path} {what}")
     return path
 
 

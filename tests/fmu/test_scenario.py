@@ -83,3 +83,15 @@ def test_terrain_expands_into_parameters_and_explicit_ones_win(cpg_fmu_path, rob
     robot = resolve(load_scenario(path)).component("robot")
     assert robot.start_values["granular_model"] == 2            # resistive force theory
     assert robot.start_values["friction"] == 0.3
+
+
+def test_a_directory_named_as_the_fmu_is_named_as_one(tmp_path):
+    """Issue 19 row 9: a directory given as an FMU was reported as not existing."""
+    from cosim.scenario import parse_scenario
+
+    unpacked = tmp_path / "unpacked.fmu"
+    unpacked.mkdir()
+    scenario = parse_scenario(_edit('fmu = "cpg"', f'fmu = "{unpacked}"'), str(tmp_path / "s.toml"))
+    with pytest.raises(ScenarioError, match="is a directory .an unpacked FMU.; name the .fmu archive") as error:
+        resolve(scenario)
+    assert error.value.key_path == "components.cpg.fmu"
