@@ -92,6 +92,6 @@ def test_a_directory_named_as_the_fmu_is_named_as_one(tmp_path):
     unpacked = tmp_path / "unpacked.fmu"
     unpacked.mkdir()
     scenario = parse_scenario(_edit('fmu = "cpg"', f'fmu = "{unpacked}"'), str(tmp_path / "s.toml"))
-    with pytest.raises(ScenarioError, match="is a directory .an unpacked FMU.; name the .fmu archive") as error:
+    with pytest.raises(ScenarioError, match=r"is a directory \(an unpacked FMU\?\); name the .fmu archive") as error:
         resolve(scenario)
     assert error.value.key_path == "components.cpg.fmu"
