@@ -196,3 +196,17 @@ def test_a_prepared_call_refuses_a_bare_python_number():
     libc.labs.restype = ctypes.c_long
     assert PreparedCall("labs", libc.labs, (ctypes.c_long(-(2**40)),))() == 2**40
     assert PreparedCall("abs", libc.abs, (c_int(-3),))() == 3
+
+
+def test_a_run_without_plots_never_imports_matplotlib(cpg_fmu_path, robot_fmu_path):
+    """pyplot costs about a second to import; only `analyze` and the learning plots need it (components/plotting)."""
+    import subprocess
+    import sys
+
+    from tests.helpers import ROOT
+
+    code = ("import sys; from cosim.run import run_scenario; from cosim.system import load_system; "
+            "run_scenario(load_system('scenarios/tripod_flat.toml'), 0.1, log=False); "
+            "print('matplotlib' in sys.modules)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert result.stdout.strip() == "False", result.stdout + result.stderr
