@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from components.errors import HexapodError
-from cosim.files import partial_path, write_new
+from cosim import files
+from cosim.files import partial_path, refuse_existing, write_new
 
 
 def test_a_new_file_is_written_and_no_partial_is_left(tmp_path: Path):
@@ -46,3 +47,42 @@ def test_a_folder_that_cannot_take_the_file_is_named(tmp_path: Path):
     blocker.write_text("")
     with pytest.raises(HexapodError, match="cannot be written .Not a directory"):
         write_new(blocker / "summary.json", b"{}", "the summary")
+
+
+def test_refuse_existing_sees_a_dangling_symlink(tmp_path: Path):
+    out = tmp_path / "out.json"
+    refuse_existing(out, "the summary", overwrite=False)
+    out.symlink_to(tmp_path / "nowhere")
+    with pytest.raises(HexapodError, match="exists already"):
+        refuse_existing(out, "the summary", overwrite=False)
+    refuse_existing(out, "the summary", overwrite=True)
+
+
+def test_without_hard_links_a_new_file_is_still_exclusive(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    """A file system without hard links (EPERM from link): exclusive creation and a copy instead."""
+    import errno
+    import os
+
+    def no_link(*args: object) -> None:
+        raise OSError(errno.EPERM, "Operation not permitted")
+
+    monkeypatch.setattr(os, "link", no_link)
+    out = tmp_path / "out.json"
+    write_new(out, b"1", "the summary")
+    with pytest.raises(HexapodError, match="exists already"):
+        write_new(out, b"2", "the summary")
+    assert out.read_bytes() == b"1" and [p.name for p in tmp_path.iterdir()] == ["out.json"]
+    assert files.exists(out)
+
+
+def test_a_write_that_fails_leaves_no_partial(tmp_path: Path):
+    import resource
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (1000, hard))
+    try:
+        with pytest.raises(HexapodError, match="cannot be written"):
+            write_new(tmp_path / "out.json", b"x" * 5000, "the summary")
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+    assert list(tmp_path.iterdir()) == []

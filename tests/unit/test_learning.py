@@ -91,3 +91,18 @@ def test_values_at_their_bounds_are_accepted():
         "learning.ddpg.updates_per_step": 1000, "learning.reward.terminal": -1e6, "learning.safety.max_roll_rad":
         3.14159, "learning.reset.phase_noise_deg": 180.0, "learning.ddpg.actor_lr": 1.0}))
     assert config.action_period_s == 3600.0 and config.ddpg.buffer_size == 10**7
+
+
+def test_every_upper_bound_is_enforced_at_its_key():
+    """Each UPPER_BOUNDS entry (docs/scenarios.md prints them) refuses twice its bound, naming its key."""
+    from components.errors import ScenarioError
+    from cosim.scenario import load_scenario, scenario_variant
+    from learning.config import UPPER_BOUNDS, parse_learning
+    from tests.helpers import LEARN_FLAT
+
+    base = load_scenario(LEARN_FLAT)
+    for key, (bound, _) in UPPER_BOUNDS.items():
+        scenario = scenario_variant(base, {f"learning.{key}": bound * 2})
+        with pytest.raises(ScenarioError) as error:
+            parse_learning(scenario)
+        assert error.value.key_path == f"learning.{key}" and "must be at most" in str(error.value), key

@@ -197,3 +197,98 @@ def test_a_foreign_logs_odd_messages_and_metadata_are_left_out_and_named(tmp_pat
     assert series.fields["x"][0] == 1.5 and np.isnan(series.fields["x"][1])
     assert log.damage == ["3 message(s) on /robot/base are not JSON objects; skipped",
                           "/robot/base: field(s) name, p are not numbers of one shape in every message; left out"]
+
+
+# ---------------------------------------------------------------- branches of the scanner (each killed a mutant)
+
+def _records(data: bytes) -> list[tuple[int, int, int]]:
+    """(opcode, offset, length) of the records up to the footer, by framing the file."""
+    out, position = [], len(MAGIC)
+    while position + 9 <= len(data):
+        opcode, length = struct.unpack_from("<BQ", data, position)
+        out.append((opcode, position, length))
+        position += 9 + length
+        if opcode == 0x02:
+            break
+    return out
+
+
+def test_a_footer_without_a_data_end_before_it_is_damage(tmp_path, sound):
+    data = bytearray(sound)
+    data[next(p for op, p, _ in _records(sound) if op == 0x0F)] = 0x80       # DataEnd -> a private record
+    result, found = scan(bytes(data), tmp_path)
+    assert any("no DataEnd record before the footer" in d.what for d in result.damage)
+
+
+def test_a_changed_message_outside_chunks_is_not_reported_as_data(tmp_path):
+    """Unchunked logs (a foreign writer's): only the data section's CRC covers their messages."""
+    path = tmp_path / "unchunked.mcap"
+    with path.open("wb") as file:
+        writer = Writer(file, use_chunking=False, enable_data_crcs=True)
+        writer.start()
+        channel = writer.register_channel("/robot/base", "json",
+                                          writer.register_schema("hexapod.base", "jsonschema", b"{}"))
+        for i in range(10):
+            writer.add_message(channel, i * 10**7, json.dumps({"i": i}).encode(), i * 10**7, i)
+        writer.finish()
+    sound_result, sound_found = scan(path.read_bytes(), tmp_path)
+    assert len(sound_found) == 10 and not sound_result.damage
+    result, found = scan(path.read_bytes().replace(b'{"i": 5}', b'{"i": 9}', 1), tmp_path)
+    assert set(found) <= WRITTEN and result.damage
+
+
+@pytest.mark.parametrize("extra", [0, 4])
+def test_a_cut_at_or_just_after_a_record_boundary_is_cut_off_there(tmp_path, sound, extra):
+    chunk = _chunk_offsets(sound)[4]
+    result, _ = scan(sound[:chunk + extra], tmp_path)
+    assert result.cut_off_at == chunk and not result.complete
+
+
+def test_framing_lost_before_a_sound_footer_is_damage_not_a_cut(tmp_path, sound):
+    data = bytearray(sound)
+    data[next(p for op, p, _ in _records(sound) if op == 0x0F) + 8] = 0x7F    # DataEnd's length runs past the end
+    result, found = scan(bytes(data), tmp_path)
+    assert result.cut_off_at is None and result.complete and sorted(found) == sorted(WRITTEN)
+    assert any("up to the footer" in d.what for d in result.damage)
+
+
+def test_a_chunk_claiming_a_huge_unpacked_size_is_skipped_unread(tmp_path, sound):
+    data = bytearray(sound)
+    struct.pack_into("<Q", data, _chunk_offsets(sound)[2] + 9 + 16, 2**40)      # its uncompressed_size
+    result, found = scan(bytes(data), tmp_path)
+    assert any("bytes unpacked" in d.what for d in result.damage) and set(found) < WRITTEN
+
+
+def test_framing_resumes_only_at_a_chunk_with_a_matching_crc(tmp_path, sound):
+    """A chunk without a CRC is no place to resume (it could be a false start): the scan goes on to the next."""
+    data = bytearray(sound)
+    chunks = _chunk_offsets(sound)
+    struct.pack_into("<I", data, chunks[2] + 9 + 24, 0)      # the third chunk's uncompressed_crc: "not stored"
+    data[chunks[1] + 8] = 0x7F                              # the second chunk's length runs past the end
+    result, _ = scan(bytes(data), tmp_path)
+    assert result.damage[0].start == chunks[1] and result.damage[0].end == chunks[3]
+
+
+# ---------------------------------------------------------------- SeriesBuilder's columns
+
+def test_columns_keep_their_type_and_widen_integers_to_floats():
+    from cosim.log_reader import series_from_messages
+
+    assert series_from_messages([(0, {"x": True}), (1, {"x": 2})])[1] == ["x"]
+    assert series_from_messages([(0, {"x": 2}), (1, {"x": True})])[1] == ["x"]
+    assert series_from_messages([(0, {"x": 1.0}), (1, {"x": "a"})])[1] == ["x"]
+    widened, left_out = series_from_messages([(0, {"x": 1}), (1, {"x": 1.5})])
+    assert not left_out and widened.fields["x"].dtype == np.float64 and list(widened.fields["x"]) == [1.0, 1.5]
+    exact, _ = series_from_messages([(0, {"n": 2**53 + 1})])
+    assert exact.fields["n"].dtype == np.int64 and int(exact.fields["n"][0]) == 2**53 + 1
+
+
+def test_columns_grow_and_drop_a_row_missing_a_field():
+    from cosim.log_reader import FIRST_ROWS, series_from_messages
+
+    rows = 3 * FIRST_ROWS + 5                        # past two doublings
+    grown, _ = series_from_messages([(t, {"x": t, "v": [t, -t]}) for t in range(rows)])
+    assert list(grown.fields["x"]) == list(range(rows)) and grown.fields["v"].shape == (rows, 2)
+    assert list(grown.times_s) == list(range(rows))
+    short, _ = series_from_messages([(0, {"x": 1, "y": 2}), (1, {"x": 3}), (2, {"x": 4, "y": 5})])
+    assert list(short.times_s) == [0, 2] and list(short.fields["x"]) == [1, 4] and len(short.fields["y"]) == 2

@@ -89,12 +89,25 @@ def test_a_deep_but_parseable_nesting_is_checked_without_recursion():
 
 
 def test_a_fifo_is_refused_without_reading_it(tmp_path):
+    """In a thread, so a regression fails here instead of hanging the suite (reading a FIFO blocks)."""
     import os
+    import threading
 
     fifo = tmp_path / "scenario.toml"
     os.mkfifo(fifo)
-    with pytest.raises(ScenarioError, match="not a regular file"):
-        load_scenario(fifo)
+    outcome: list[BaseException] = []
+
+    def load() -> None:
+        try:
+            load_scenario(fifo)
+        except BaseException as error:  # noqa: BLE001 - what the main thread checks
+            outcome.append(error)
+
+    reader = threading.Thread(target=load, daemon=True)
+    reader.start()
+    reader.join(10)
+    assert not reader.is_alive(), "load_scenario blocked reading the FIFO"
+    assert isinstance(outcome[0], ScenarioError) and "not a regular file" in str(outcome[0])
 
 
 def test_a_huge_file_is_refused(tmp_path):
@@ -105,12 +118,17 @@ def test_a_huge_file_is_refused(tmp_path):
 
 
 @pytest.mark.parametrize("name", ["a\x7fb", "left\u202eright", "zero\u200bwidth", "line\u2028sep", "x" * 201,
-                                  "\u00e9" * 101])
+                                  "\u00e9" * 101, "para\u2029sep", "private\ue000", "unassigned\u0378",
+                                  "a/b", "a\\b", "", " ", ".", ".."])
 def test_names_that_would_make_bad_file_names_are_refused(name):
     """Issue 19 row 10: DEL, U+2028, U+202E and zero-width characters reached log file names."""
     with pytest.raises(ScenarioError) as error:
         parse_scenario(f"name = {json.dumps(name)}\n" + VALID.split("\n", 1)[1], "bad.toml")
     assert error.value.key_path == "name"
+
+
+def test_a_name_of_200_bytes_is_accepted():
+    assert parse_scenario('name = "' + "x" * 200 + '"\n' + VALID.split("\n", 1)[1]).name == "x" * 200
 
 
 def test_a_printable_unicode_name_is_accepted():

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from learning import training_log
-from learning.training_log import CHUNK_SIZE_BYTES, TrainingLog, is_training_log, read_training_log
+from learning.training_log import TrainingLog, is_training_log, read_training_log
 
 
 @pytest.fixture(autouse=True)
@@ -36,8 +36,7 @@ def test_a_killed_training_keeps_all_but_its_last_few_episodes(tmp_path: Path):
     data = read_training_log(killed)
     episodes = [e["episode"] for e in data.episodes]
     assert episodes == list(range(1, len(episodes) + 1))
-    per_chunk = CHUNK_SIZE_BYTES // len(str(_episode(40)))
-    assert 40 - len(episodes) <= per_chunk + 1, f"a kill loses {40 - len(episodes)} of 40 episodes"
+    assert 40 - len(episodes) <= 8, f"a kill loses {40 - len(episodes)} of 40 episodes"   # "the last few" (issue)
     assert data.warnings and "cut off" in data.warnings[0] and data.metadata["workers"] == "1"
     finished = read_training_log(path)
     assert [e["episode"] for e in finished.episodes] == list(range(1, 41)) and not finished.warnings
@@ -85,3 +84,38 @@ def test_a_full_disk_is_a_log_error_and_the_episodes_before_it_stay(tmp_path: Pa
         resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
     episodes = [e["episode"] for e in read_training_log(path).episodes]
     assert episodes == list(range(1, len(episodes) + 1)) and len(episodes) > 20
+
+
+def test_what_is_not_a_training_log(tmp_path: Path):
+    """A zip, an MCAP without records, one whose metadata comes after a message, a FIFO (refused unread)."""
+    import os
+
+    from mcap.writer import Writer
+
+    (tmp_path / "zip.mcap").write_bytes(b"PK\x03\x04 zip")
+    bare, late = tmp_path / "bare.mcap", tmp_path / "late.mcap"
+    with bare.open("wb") as file:
+        writer = Writer(file)
+        writer.start()
+        writer.finish()
+    with late.open("wb") as file:
+        writer = Writer(file, use_chunking=False)
+        writer.start()
+        channel = writer.register_channel("/robot/base", "json",
+                                          writer.register_schema("hexapod.base", "jsonschema", b"{}"))
+        writer.add_message(channel, 0, b"{}", 0, 0)
+        writer.add_metadata("training", {})
+        writer.finish()
+    os.mkfifo(tmp_path / "fifo.mcap")
+    assert not any(is_training_log(tmp_path / name) for name in ("zip.mcap", "bare.mcap", "late.mcap", "fifo.mcap"))
+
+
+def test_the_training_log_carries_a_data_section_crc(tmp_path: Path):
+    """Its metadata (the scenario, the settings) sits outside the chunks: only the data section's CRC covers it."""
+    path = tmp_path / "training.mcap"
+    with TrainingLog(path, {"scenario_path": "learn.toml"}) as log:
+        log.episode(1.0, _episode(1))
+    data = path.read_bytes()
+    at = data.index(b"scenario_path")
+    path.write_bytes(data[:at] + b"scenario_patX" + data[at + 13:])
+    assert any("data section fails its CRC" in warning for warning in read_training_log(path).warnings)
