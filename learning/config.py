@@ -146,7 +146,8 @@ UPPER_BOUNDS: dict[str, tuple[float, str]] = {
     "safety.max_joint_speed_rad_per_s": (1000.0, "about 260 times the servo's no-load speed"),
     "safety.max_joint_torque_nm": (1000.0, "about 1000 times the servo's stall torque"),
     "safety.max_roll_rad": (math.pi, "half a turn"),
-    "safety.min_leg_clearance_m": (0.1, "the links of adjacent legs are a few centimetres apart"),
+    "safety.min_leg_clearance_m": (1.0, "the body is 0.24 x 0.185 m (Table 1): from some centimetres on, every "
+                                        "step ends the episode (the tests use 0.2 m to force that event)"),
     "reset.phase_noise_deg": (180.0, "half a cycle"),
     "reset.base_height_noise_m": (0.05, "the legs' reach below the body is about 0.1 m"),
     "reset.base_yaw_noise_deg": (180.0, "half a turn"),
