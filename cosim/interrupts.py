@@ -58,10 +58,30 @@ def _handles_signals() -> bool:
     return os.getpid() == _owner_pid and threading.current_thread() is threading.main_thread()
 
 
-def leave_signals_to_parent() -> None:
+#: The signals that stop a command.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def children_start_deaf() -> Iterator[None]:
+    """Block Ctrl-C and SIGTERM in this thread while worker processes start. A forked child keeps the parent's
+    handlers until it sets its own (`leave_signals_to_parent`), and a signal in between raised the parent's
+    KeyboardInterrupt in the child outside multiprocessing's bootstrap, so the child ran on as a copy of the
+    parent (seen on CI: a forked sweep worker went on with the test session). The children inherit the block
+    and lift it once their own handlers are set; here the block ends with the block, and a signal that came
+    meanwhile is delivered then."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def leave_signals_to_parent(ignore_sigterm: bool = False) -> None:
     """In a worker process (a sweep point, a rollout worker): Ctrl-C ignored (the parent decides), SIGTERM (how a
-    pool stops its workers) exits at once through every `with` and `finally`, so unpacked FMUs are removed, and
-    no block of this module records either."""
+    pool stops its workers) exits at once through every `with` and `finally`, so unpacked FMUs are removed, or is
+    ignored too (`ignore_sigterm`: the parent stops the worker by other means); no block of this module records
+    either. Then the signals blocked by `children_start_deaf` are let through, to these handlers."""
     global _owner_pid
     _owner_pid = None
 
@@ -69,7 +89,8 @@ def leave_signals_to_parent() -> None:
         raise SystemExit(128 + signum)
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, leave)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN if ignore_sigterm else leave)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
 
 
 def _note(signum: int) -> None:

@@ -9,6 +9,8 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from cosim.interrupts import children_start_deaf
+
 if TYPE_CHECKING:
     from cosim.scenario import Scenario
 
@@ -60,7 +62,9 @@ class LocalRollouts:
     def __init__(self, env_fns: list[Callable[[], Any]]) -> None:
         from gymnasium.vector import AsyncVectorEnv, AutoresetMode
 
-        self.envs = AsyncVectorEnv(env_fns, autoreset_mode=AutoresetMode.SAME_STEP, context=process_start_method())
+        with children_start_deaf():     # each worker lifts the block once its own handlers are set (HexapodEnv)
+            self.envs = AsyncVectorEnv(env_fns, autoreset_mode=AutoresetMode.SAME_STEP,
+                                       context=process_start_method())
         self.n = len(env_fns)
         self.n_actions = int(np.prod(self.envs.single_action_space.shape))
 

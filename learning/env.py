@@ -16,7 +16,6 @@ from __future__ import annotations
 import copy
 import math
 import multiprocessing
-import signal
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -93,8 +92,7 @@ class HexapodEnv(gymnasium.Env):
         if ignore_interrupts and multiprocessing.parent_process() is not None:
             # a rollout worker process (not the trainer's own process, where gymnasium builds one env to read
             # the spaces): Ctrl-C and SIGTERM are the trainer's, which stops its workers itself
-            leave_signals_to_parent()
-            signal.signal(signal.SIGTERM, signal.SIG_IGN)
+            leave_signals_to_parent(ignore_sigterm=True)
         self.system = scenario if isinstance(scenario, System) else load_system(scenario)
         self.config = config or parse_learning(self.system.scenario)
         self.robot = instance_of_kind(self.system, "robot")

@@ -17,12 +17,12 @@ _WORKER_SYSTEM: System | None = None
 
 
 def init_worker(scenario: Scenario, scratch: str | None = None) -> None:
-    """A local worker process's system, resolved once; its Ctrl-C and SIGTERM are the parent's to handle, and its
-    FMUs are unpacked under `scratch` (the sweep's folder, which the parent removes)."""
+    """A local worker process's system, resolved once; it ignores Ctrl-C and SIGTERM (the parent's to handle), and
+    its FMUs are unpacked under `scratch` (the sweep's folder, which the parent removes)."""
     global _WORKER_SYSTEM
     from cosim.interrupts import leave_signals_to_parent
 
-    leave_signals_to_parent()
+    leave_signals_to_parent(ignore_sigterm=True)     # the parent kills a worker it stops (learning/sweep_pool.py)
     if scratch is not None:
         tempfile.tempdir = scratch
     _WORKER_SYSTEM = resolve(scenario)

@@ -3,12 +3,14 @@
 Not multiprocessing.Pool: its workers wait for tasks on one queue behind a shared lock, and a worker
 idle there may never see the SIGTERM that Pool.terminate sends (a signal taken by a native library's
 thread, OpenBLAS's for one, does not wake the main thread out of its wait), so ending a pool could hang
-for ever; and a worker that dies leaves Pool waiting for its result for ever. Here each worker has its
-own pipe: the parent hands out points, notices a worker that dies, and ends the workers itself. After
-the last point each one is told to stop and exits by itself; on an error or a signal they are sent
-SIGTERM (a busy worker leaves through its finally blocks, removing its unpacked FMUs) and SIGKILL
-after STOP_GRACE_S. The workers unpack their FMUs into a scratch folder of this sweep, removed at the
-end whatever happened.
+for ever (it did on CI); and a worker that dies leaves Pool waiting for its result for ever. Here each
+worker has its own pipe: the parent hands out points, notices a worker that dies, and ends the workers
+itself. After the last point each one is told to stop and exits by itself. Otherwise it is killed
+(SIGKILL): a worker takes no signal of its own (Ctrl-C and SIGTERM are ignored, blocked from its fork
+until then), so no signal can raise an exception in it, in particular not one that escapes
+multiprocessing's bootstrap and runs the parent's code on in the child (seen on CI). What a killed worker
+leaves, its unpacked FMUs, is in a scratch folder of this sweep, which the parent removes whatever
+happened.
 """
 
 from __future__ import annotations
@@ -22,26 +24,35 @@ from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 
 from components.errors import HexapodError
+from cosim.interrupts import children_start_deaf
 from cosim.scenario import Scenario
 from learning.backends import process_start_method
 from learning.sweep_point import init_worker, run_point
 
-#: How long stopped workers may take to leave through their finally blocks before they are killed.
+#: How long a worker told to end may take before it is killed.
 STOP_GRACE_S = 5.0
 
 Task = tuple[int, dict[str, float]]       #: (index of the grid point, its input values)
 
 
+def _as_error(error: Exception, where: str) -> HexapodError:
+    return error if isinstance(error, HexapodError) else HexapodError(f"{where}: {type(error).__name__}: {error}")
+
+
 def _serve(connection: Connection, scenario: Scenario, scratch: str, stop_s: float) -> None:
-    """A worker: run each point it is sent, answer (index, result, error); None ends it."""
-    init_worker(scenario, scratch)
+    """A worker: run each point it is sent, answer (index, result, error); None ends it. A failure to start is
+    answered as (None, None, error)."""
+    try:
+        init_worker(scenario, scratch)
+    except Exception as error:  # noqa: BLE001 - sent to the parent, which raises it
+        connection.send((None, None, _as_error(error, "a sweep worker could not start")))
+        return
     while (task := connection.recv()) is not None:
         index, values = task
         try:
             connection.send((index, run_point(values, stop_s), None))
         except Exception as error:  # noqa: BLE001 - sent to the parent, which raises it
-            connection.send((index, None, error if isinstance(error, HexapodError) else
-                             HexapodError(f"grid point {values}: {type(error).__name__}: {error}")))
+            connection.send((index, None, _as_error(error, f"grid point {values}")))
 
 
 class _Workers:
@@ -55,7 +66,8 @@ class _Workers:
             parent_end, child_end = context.Pipe()
             process = context.Process(target=_serve, args=(child_end, scenario, scratch, stop_s), daemon=True,
                                       name="hexapod-sweep-worker")
-            process.start()
+            with children_start_deaf():      # the worker lifts the block once its handlers are set (init_worker)
+                process.start()
             child_end.close()
             self.processes[parent_end] = process
 
@@ -91,21 +103,19 @@ class _Workers:
             self.hand_out(connection, pending)
 
     def join(self) -> None:
+        """Wait for the workers told to end; one that does not within STOP_GRACE_S is stopped."""
+        deadline = time.monotonic() + STOP_GRACE_S
         for process in self.processes.values():
-            process.join()
+            process.join(max(0.0, deadline - time.monotonic()))
+        self.stop()
 
     def stop(self) -> None:
-        """SIGTERM to every worker still alive, SIGKILL to those left after STOP_GRACE_S."""
-        alive = [p for p in self.processes.values() if p.is_alive()]
-        for process in alive:
-            process.terminate()
-        deadline = time.monotonic() + STOP_GRACE_S
-        for process in alive:
-            process.join(max(0.0, deadline - time.monotonic()))
-        for process in alive:
+        """Kill every worker still alive (they ignore SIGTERM; module docstring) and reap it."""
+        for process in self.processes.values():
             if process.is_alive():
                 process.kill()
-                process.join()
+        for process in self.processes.values():
+            process.join()
 
 
 def run_points(scenario: Scenario, tasks: list[Task], stop_s: float, workers: int,

@@ -21,9 +21,17 @@ from tests.helpers import LEARN_FLAT
 TASKS = [(i, {"cpg.mu": float(i)}) for i in range(6)]
 
 
+def _init(scenario: object, scratch: str) -> None:
+    """init_worker without resolving the scenario: the worker's real signal handling and scratch folder."""
+    from cosim.interrupts import leave_signals_to_parent
+
+    leave_signals_to_parent(ignore_sigterm=True)
+    tempfile.tempdir = scratch
+
+
 @pytest.fixture
 def fake_points(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(sweep_pool, "init_worker", lambda scenario, scratch: setattr(tempfile, "tempdir", scratch))
+    monkeypatch.setattr(sweep_pool, "init_worker", _init)
     monkeypatch.setattr(sweep_pool, "process_start_method", lambda: "fork")
 
 
@@ -67,20 +75,46 @@ def test_a_worker_that_dies_is_an_error_not_a_hang(fake_points, monkeypatch):
         _run(lambda i, result: None)
 
 
-def test_a_stop_ends_a_worker_that_ignores_its_sigterm(fake_points, monkeypatch):
-    """The CI hang: a worker whose SIGTERM is taken by another thread never wakes; here it ignores SIGTERM."""
+def test_a_stop_ends_busy_workers_at_once_and_removes_what_they_unpacked(fake_points, monkeypatch):
+    """The CI hang: a worker that never wakes for its SIGTERM. Workers take no signal; a stop kills them, and the
+    parent removes the scratch folder with what they unpacked."""
+    scratch: list[Path] = []
+
     def point(values: dict, stop_s: float) -> dict:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        Path(tempfile.mkdtemp(prefix="fmu-")).joinpath("x").write_text("")
         if values["cpg.mu"] != 0.0:           # the first point handed out returns, the second never does
             time.sleep(600)
-        return {}
+        return {"scratch": tempfile.gettempdir()}
 
     def first_result(i: int, result: dict) -> None:
+        scratch.append(Path(result["scratch"]))
         raise KeyboardInterrupt
 
     monkeypatch.setattr(sweep_pool, "run_point", point)
-    monkeypatch.setattr(sweep_pool, "STOP_GRACE_S", 0.5)
     started = time.monotonic()
     with pytest.raises(KeyboardInterrupt):
         _run(first_result)
-    assert time.monotonic() - started < 60
+    assert time.monotonic() - started < 60 and not scratch[0].exists()
+
+
+def test_a_worker_takes_no_signal_and_blocks_none(fake_points, monkeypatch):
+    """After init_worker: Ctrl-C and SIGTERM ignored, and the block of children_start_deaf lifted."""
+    def point(values: dict, stop_s: float) -> dict:
+        return {"term": signal.getsignal(signal.SIGTERM) == signal.SIG_IGN,
+                "int": signal.getsignal(signal.SIGINT) == signal.SIG_IGN,
+                "blocked": sorted(int(s) for s in signal.pthread_sigmask(signal.SIG_BLOCK, []))}
+
+    monkeypatch.setattr(sweep_pool, "run_point", point)
+    got: list[dict] = []
+    _run(lambda i, result: got.append(result))
+    assert all(r == {"term": True, "int": True, "blocked": []} for r in got), got
+    assert signal.pthread_sigmask(signal.SIG_BLOCK, []) == set()          # nor is anything left blocked here
+
+
+def test_a_worker_that_cannot_start_names_why(fake_points, monkeypatch):
+    def broken(scenario: object, scratch: str) -> None:
+        raise OSError("no FMU here")
+
+    monkeypatch.setattr(sweep_pool, "init_worker", broken)
+    with pytest.raises(HexapodError, match="a sweep worker could not start: OSError: no FMU here"):
+        _run(lambda i, result: None)
