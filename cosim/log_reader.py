@@ -155,6 +155,7 @@ def read_log(path: Path | str) -> LogData:
     channels: dict[int, str] = {}
     builders: dict[str, SeriesBuilder] = {}
     unreadable: dict[str, int] = {}
+    seen: dict[int, int] = {}                      #: channel id -> messages read
     scan = McapScan(path)
     for record in scan.records():
         if isinstance(record, Schema):
@@ -164,6 +165,7 @@ def read_log(path: Path | str) -> LogData:
             if record.topic == EVENTS_TOPIC or (schema.startswith("hexapod.") and record.topic.count("/") == 2):
                 channels[record.id] = record.topic
         elif isinstance(record, Message) and record.channel_id in channels:
+            seen[record.channel_id] = seen.get(record.channel_id, 0) + 1
             topic = channels[record.channel_id]
             message = _message(record.data)
             if message is None:
@@ -179,6 +181,10 @@ def read_log(path: Path | str) -> LogData:
     log.truncated = not scan.complete
     log.damage = [str(d) for d in scan.damage] + [f"{n} message(s) on {topic} are not JSON objects; skipped"
                                                   for topic, n in unreadable.items()]
+    if scan.damage and scan.message_counts:         # how much the damage cost, against the summary's counts
+        log.damage += [f"{topic}: {written - seen.get(channel, 0)} of {written} messages lost"
+                       for channel, topic in channels.items()
+                       if (written := scan.message_counts.get(channel, 0)) > seen.get(channel, 0)]
     for topic, builder in builders.items():
         log.series[topic], left_out = builder.series(), builder.left_out
         if left_out:

@@ -62,6 +62,8 @@ _READERS = {Opcode.ATTACHMENT: Attachment.read, Opcode.ATTACHMENT_INDEX: Attachm
             Opcode.MESSAGE_INDEX: MessageIndex.read, Opcode.METADATA: Metadata.read,
             Opcode.METADATA_INDEX: MetadataIndex.read, Opcode.SCHEMA: Schema.read,
             Opcode.STATISTICS: Statistics.read, Opcode.SUMMARY_OFFSET: SummaryOffset.read}
+OUTSIDE_CHUNKS = ("the data section fails its CRC (every chunk is sound: the damage is outside the chunks, in "
+                  "metadata, attachments, the header or indexes)")
 #: What a damaged record raises while it is parsed.
 _PARSE_ERRORS = (McapError, struct.error, ValueError, UnicodeDecodeError, EOFError, OverflowError, MemoryError)
 
@@ -71,6 +73,29 @@ class Damage:
     start: int           #: first byte affected (offset in the file)
     end: int             #: one past the last byte skipped
     what: str
+    first_ns: int | None = None    #: for a skipped chunk: the log times of its messages (from its index or header)
+    last_ns: int | None = None
+
+
+@dataclass
+class _Summary:
+    """The records of a summary section that the scan uses."""
+
+    schemas: list[Schema] = field(default_factory=list)
+    channels: list[Channel] = field(default_factory=list)
+    chunks: list[ChunkIndex] = field(default_factory=list)
+    metadata: list[MetadataIndex] = field(default_factory=list)
+    attachments: list[AttachmentIndex] = field(default_factory=list)
+    message_counts: dict[int, int] | None = None      #: channel id -> messages written (Statistics)
+    start: int = 0                                    #: its offset in the file
+
+    def add(self, record: McapRecord | None) -> None:
+        lists = {Schema: self.schemas, Channel: self.channels, ChunkIndex: self.chunks,
+                 MetadataIndex: self.metadata, AttachmentIndex: self.attachments}
+        if type(record) in lists:
+            lists[type(record)].append(record)
+        elif isinstance(record, Statistics):
+            self.message_counts = dict(record.channel_message_counts)
 
     def __str__(self) -> str:
         return f"bytes {self.start}-{self.end} ({self.end - self.start} bytes): {self.what}"
@@ -112,10 +137,14 @@ class McapScan:
     """Scan `path`; iterate `records()` once, then read `damage` and `complete`."""
 
     path: Path
+    #: False: no pass over the whole file first (data-section CRC, summary): for reading the first records only
+    verify: bool = True
     damage: list[Damage] = field(default_factory=list)
     complete: bool = False       #: footer, matching summary CRC and closing magic all found
     cut_off_at: int | None = None  #: where a file that ends early (its writer died) stops being readable
+    message_counts: dict[int, int] | None = None  #: channel id -> messages written, from a sound summary
     _outside_sound: bool | None = field(default=None, init=False, repr=False)
+    _data_end_at: int | None = field(default=None, init=False, repr=False)   #: where the framed DataEnd ends
 
     def records(self) -> Iterator[McapRecord]:
         try:
@@ -130,10 +159,20 @@ class McapScan:
     # ------------------------------------------------------------------ framing
 
     def _scan(self, view: mmap.mmap) -> Iterator[McapRecord]:
-        size = len(view)
         if view[:len(MAGIC)] != MAGIC:
             raise LogError(f"{self.path}: not an MCAP file (no MCAP magic at its start)")
-        self._outside_sound = self._data_section_sound(view)
+        self._outside_sound = self._data_section_sound(view) if self.verify else None
+        summary = self._sound_summary(view) if self.verify else None
+        if summary is not None:
+            self.message_counts = summary.message_counts
+        if summary is not None and summary.chunks:
+            yield from self._by_index(view, summary)
+        else:
+            yield from self._by_framing(view)
+
+    def _by_framing(self, view: mmap.mmap) -> Iterator[McapRecord]:
+        """Record after record from the start: for a file without a sound summary (cut off, or damaged there)."""
+        size = len(view)
         position, in_summary, data_end_seen = len(MAGIC), False, False
         while True:
             if position + _HEAD.size > size:
@@ -161,9 +200,7 @@ class McapScan:
             if opcode == Opcode.DATA_END:
                 data_end_seen = in_summary = True
                 if self._outside_sound is False and not self.damage:
-                    self.damage.append(Damage(0, position, "the data section fails its CRC (every chunk is sound: "
-                                                           "the damage is outside the chunks, in metadata, "
-                                                           "attachments or indexes)"))
+                    self.damage.append(Damage(0, position, OUTSIDE_CHUNKS))
             elif not in_summary:
                 yield from self._records_of(opcode, body, position, end)
             position = end
@@ -210,20 +247,89 @@ class McapScan:
             return False
         return True
 
+    # ------------------------------------------------------------------ by the summary's indexes
+
+    def _sound_summary(self, view: mmap.mmap) -> _Summary | None:
+        """The summary section, if the file ends in a footer and closing magic and the summary matches the CRC
+        the footer holds (a summary without a CRC is not trusted); else None."""
+        footer_at = len(view) - len(MAGIC) - _FOOTER_BYTES
+        if footer_at < len(MAGIC) or view[len(view) - len(MAGIC):] != MAGIC or \
+                _HEAD.unpack_from(view, footer_at) != (Opcode.FOOTER, _FOOTER_BYTES - _HEAD.size):
+            return None
+        footer = Footer.read(ReadDataStream(BytesIO(view[footer_at + _HEAD.size:footer_at + _FOOTER_BYTES])))
+        start = footer.summary_start
+        if not footer.summary_crc or not len(MAGIC) <= start <= footer_at:
+            return None
+        with memoryview(view) as whole:
+            if zlib.crc32(whole[start:footer_at + _FOOTER_BYTES - 4]) != footer.summary_crc:
+                return None
+        summary, position = _Summary(start=start), start
+        try:
+            while position < footer_at:
+                opcode, length = _HEAD.unpack_from(view, position)
+                record = _parse(opcode, view[position + _HEAD.size:position + _HEAD.size + length])
+                summary.add(record)
+                position += _HEAD.size + length
+        except _PARSE_ERRORS:
+            return None
+        return summary if position == footer_at else None
+
+    def _by_index(self, view: mmap.mmap, summary: _Summary) -> Iterator[McapRecord]:
+        """Every record the summary indexes, each read at its own offset: a damaged record costs only itself, and
+        the chunks' time spans come from the CRC-checked index, not from the damaged bytes."""
+        yield from summary.schemas
+        yield from summary.channels
+        for opcode, indexes in ((Opcode.METADATA, summary.metadata), (Opcode.ATTACHMENT, summary.attachments)):
+            for index in indexes:
+                record = self._indexed(view, index.offset, index.length, opcode)
+                if record is not None:
+                    yield record
+        for index in sorted(summary.chunks, key=lambda c: c.chunk_start_offset):
+            start, end = index.chunk_start_offset, index.chunk_start_offset + index.chunk_length
+            times = (index.message_start_time, index.message_end_time)
+            record = self._indexed(view, start, index.chunk_length, Opcode.CHUNK, times)
+            if isinstance(record, Chunk):
+                yield from self._chunk_records(record, start, end, times, "as the index says")
+        if self._data_end_at != summary.start:       # the summary starts where the data section ends
+            self.damage.append(Damage(len(MAGIC), summary.start, "the records up to the summary do not frame to "
+                                                                 "its start (a record's length is damaged)"))
+        elif self._outside_sound is False and not self.damage:
+            self.damage.append(Damage(0, len(view), OUTSIDE_CHUNKS))
+        self.complete = True
+
+    def _indexed(self, view: mmap.mmap, offset: int, length: int, opcode: int,
+                 times: tuple[int, int] | None = None) -> McapRecord | None:
+        """The record of type `opcode` an index points at, parsed from the index's length (not the record's own
+        header, which only the data section's CRC covers); None (and a damage entry) if it does not parse."""
+        end = offset + length
+        what = Opcode(opcode).name.lower()
+        if offset < len(MAGIC) or end > len(view) or length < _HEAD.size:
+            self.damage.append(Damage(offset, min(end, len(view)), f"the index of a {what} points outside the file; "
+                                                                   "skipped", *(times or (None, None))))
+            return None
+        try:
+            return _parse(opcode, view[offset + _HEAD.size:end])
+        except _PARSE_ERRORS as error:
+            span = f" (messages of t = {times[0] / 1e9:.6g}-{times[1] / 1e9:.6g} s as the index says)" if times else ""
+            self.damage.append(Damage(offset, end, f"an indexed {what} does not parse ({error}); skipped{span}",
+                                      *(times or (None, None))))
+            return None
+
     # ------------------------------------------------------------------ chunks
 
-    def _chunk_records(self, chunk: Chunk, start: int, end: int) -> Iterator[McapRecord]:
-        span = (f"messages of t = {chunk.message_start_time / 1e9:.6g}-{chunk.message_end_time / 1e9:.6g} s "
-                "as its header says")
+    def _chunk_records(self, chunk: Chunk, start: int, end: int, times: tuple[int, int] | None = None,
+                       source: str = "as its header says") -> Iterator[McapRecord]:
+        times = times or (chunk.message_start_time, chunk.message_end_time)
+        span = f"messages of t = {times[0] / 1e9:.6g}-{times[1] / 1e9:.6g} s {source}"
         if chunk.uncompressed_size > MAX_CHUNK_UNCOMPRESSED_BYTES:
             self.damage.append(Damage(start, end, f"a chunk claims {chunk.uncompressed_size} bytes unpacked (more "
-                                                  f"than {MAX_CHUNK_UNCOMPRESSED_BYTES}); skipped ({span})"))
+                                                  f"than {MAX_CHUNK_UNCOMPRESSED_BYTES}); skipped ({span})", *times))
             return
         try:
             stream, length = get_chunk_data_stream(chunk, validate_crc=True)
         except Exception as error:  # noqa: BLE001 - lz4 and zstd raise their own types for damaged input
             what = "fails its CRC" if "crc" in str(error).lower() else f"does not decompress ({error})"
-            self.damage.append(Damage(start, end, f"a chunk {what}; skipped ({span})"))
+            self.damage.append(Damage(start, end, f"a chunk {what}; skipped ({span})", *times))
             return
         while stream.count < length:
             try:
@@ -231,15 +337,14 @@ class McapScan:
                 record = _parse(opcode, stream.read(record_length)) if record_length else None
             except _PARSE_ERRORS as error:
                 self.damage.append(Damage(start, end, f"a chunk's records do not parse ({error}); the rest of the "
-                                                      f"chunk is skipped ({span})"))
+                                                      f"chunk is skipped ({span})", *times))
                 return
             if isinstance(record, (Schema, Channel, Message)):
                 yield record
 
     # ------------------------------------------------------------------ the end
 
-    @staticmethod
-    def _data_section_sound(view: mmap.mmap) -> bool | None:
+    def _data_section_sound(self, view: mmap.mmap) -> bool | None:
         """Whether the data section matches the CRC in its DataEnd record; None if the writer stored none,
         False also when the records cannot be framed up to a DataEnd (a cut-off or damaged file)."""
         position = len(MAGIC)
@@ -249,6 +354,7 @@ class McapScan:
             if not _defined(opcode) or end > len(view):
                 return False
             if opcode == Opcode.DATA_END:
+                self._data_end_at = end
                 if length < 4:
                     return False
                 stored = struct.unpack_from("<I", view, position + _HEAD.size)[0]

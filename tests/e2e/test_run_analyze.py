@@ -101,16 +101,34 @@ def test_analyze_reads_a_cut_off_log_up_to_its_last_chunk(tripod_log, tmp_path):
 
 
 def test_analyze_skips_a_damaged_chunk_reads_the_rest_and_says_so(tripod_log, tmp_path):
-    """Issue 19 row 3: one changed byte in the middle of the log (before: analysed as if sound)."""
+    """Issue 19 row 3: one changed byte in a chunk (before: analysed as if sound). The chunk is skipped, the rest
+    read (the channels come from the summary even when the damaged chunk is the one that declared them), and the
+    warning says which time span was lost and how many messages."""
+    import struct
+
+    from cosim.mcap_scan import MAGIC
+
     data = bytearray(tripod_log.read_bytes())
-    data[len(data) // 2] ^= 0x20
+    chunks, position = [], len(MAGIC)
+    while position + 9 <= len(data):
+        opcode, length = struct.unpack_from("<BQ", data, position)
+        chunks += [(position, length)] if opcode == 0x06 else []
+        position += 9 + length
+        if opcode == 0x0F:
+            break
+    start, length = chunks[0]
+    data[start + length // 2] ^= 0x20
     damaged = tmp_path / "damaged.mcap"
     damaged.write_bytes(bytes(data))
     sound, log = read_log(tripod_log), read_log(damaged)
-    assert log.damage and not sound.damage
+    assert not sound.damage and not log.truncated
     times, sound_times = log.series["/robot/base"].times_s, sound.series["/robot/base"].times_s
-    assert 0 < len(sound_times) - len(times) < len(sound_times) // 4 and set(times) <= set(sound_times)
-    assert times[-1] == sound_times[-1]                  # the chunks after the damage are read
+    lost = sorted(set(sound_times) - set(times))
+    assert lost and set(times) < set(sound_times) and times[-1] == sound_times[-1]
+    span = next(line for line in log.damage if "messages of t = " in line).split("t = ")[1].split(" s")[0]
+    first, last = (float(t) for t in span.split("-"))
+    assert first <= lost[0] and lost[-1] <= last
+    assert f"/robot/base: {len(lost)} of {len(sound_times)} messages lost" in log.damage
     result = hexapod("analyze", str(damaged), "--json", "--out", str(tmp_path / "plots"))
     assert result.returncode == 0, result.stderr
     assert "warning:" in result.stderr and ("fails its CRC" in result.stderr or "does not decompress" in result.stderr)

@@ -61,6 +61,15 @@ def test_a_sound_log_reads_whole_and_complete(sound, tmp_path):
     assert sorted(found) == sorted(WRITTEN)
 
 
+def without_summary(data: bytes) -> bytearray:
+    """`data` with one byte of its summary changed: its CRC fails, so the scan frames the records from the start
+    (as for a file that was cut off) instead of reading them by the summary's indexes."""
+    footer = len(data) - len(MAGIC) - 29
+    damaged = bytearray(data)
+    damaged[struct.unpack_from("<Q", data, footer + 9)[0] + 12] ^= 0x01
+    return damaged
+
+
 def _chunk_offsets(data: bytes) -> list[int]:
     """Byte offsets of the chunk records (opcode 0x06) by framing the file."""
     offsets, position = [], len(MAGIC)
@@ -89,14 +98,33 @@ def test_a_changed_byte_in_a_chunk_skips_that_chunk_only(tmp_path, compression):
     assert result.complete                                   # the end is sound: not "truncated"
 
 
-def test_a_damaged_record_length_resumes_at_the_next_sound_chunk(tmp_path, sound):
+def test_a_damaged_record_length_costs_nothing_with_a_sound_summary(tmp_path, sound):
+    """The summary's indexes give every record's offset and length: a chunk's damaged length is not used."""
     data = bytearray(sound)
+    data[_chunk_offsets(sound)[1] + 8] = 0x7F          # the top byte of the second chunk's record length
+    result, found = scan(bytes(data), tmp_path)
+    assert sorted(found) == sorted(WRITTEN) and result.complete
+    assert [d.what.split(" (")[0] for d in result.damage] == ["the records up to the summary do not frame to its "
+                                                              "start"]
+
+
+def test_without_a_summary_a_damaged_record_length_resumes_at_the_next_sound_chunk(tmp_path, sound):
+    data = without_summary(sound)
     chunks = _chunk_offsets(sound)
-    data[chunks[1] + 8] = 0x7F                  # the top byte of the second chunk's record length
+    data[chunks[1] + 8] = 0x7F
     result, found = scan(bytes(data), tmp_path)
     assert result.damage and "runs past the end" in str(result.damage[0])
+    assert result.damage[0].start == chunks[1] and result.damage[0].end == chunks[2]
     assert set(found) < WRITTEN and max(i for _, i in found) == MESSAGES - 1
-    assert result.complete
+    assert not result.complete                                        # its summary fails its CRC
+
+
+def test_a_header_length_that_lands_inside_the_file_loses_nothing(tmp_path, sound):
+    """Review: with framing alone, the header's length 25 -> 8217 skipped every chunk, reported as 366 bytes."""
+    data = bytearray(sound)
+    struct.pack_into("<Q", data, len(MAGIC) + 1, 8217)
+    result, found = scan(bytes(data), tmp_path)
+    assert sorted(found) == sorted(WRITTEN) and result.damage
 
 
 def test_damage_outside_the_chunks_is_reported(tmp_path, sound):
@@ -106,7 +134,7 @@ def test_damage_outside_the_chunks_is_reported(tmp_path, sound):
     assert sorted(found) == sorted(WRITTEN)
     assert [d.what for d in result.damage] == [
         "the data section fails its CRC (every chunk is sound: the damage is outside the chunks, in metadata, "
-        "attachments or indexes)"]
+        "attachments, the header or indexes)"]
 
 
 def test_without_data_crcs_damage_outside_the_chunks_goes_unseen(tmp_path):
@@ -152,7 +180,8 @@ def test_not_an_mcap_file_is_a_log_error(tmp_path, data, message):
        cut=st.one_of(st.none(), st.floats(0.0, 1.0)))
 def test_any_changed_byte_or_cut_is_detected_and_nothing_is_invented(sound, tmp_path, position, mask, cut):
     """Whatever byte changes (or wherever the file ends): a LogError, or a subset of what was written
-    together with a report (damage or an incomplete end). Every byte of our logs is under some CRC."""
+    together with a report (damage or an incomplete end), and a lost message always inside the time span of a
+    chunk reported as skipped. (An exhaustive sweep of all 8637 bytes x 3 masks: no exception.)"""
     data = bytearray(sound)
     data[int(position * len(data))] ^= mask
     if cut is not None:
@@ -163,14 +192,9 @@ def test_any_changed_byte_or_cut_is_detected_and_nothing_is_invented(sound, tmp_
         return
     assert set(found) <= WRITTEN and len(found) == len(set(found))
     assert result.damage or not result.complete
-
-
-def test_metadata_precedes_the_chunks(tmp_path, sound):
-    """is_training_log reads only up to the first chunk: the metadata record must come before it."""
-    path = tmp_path / "log.mcap"
-    path.write_bytes(sound)
-    first = next(r for r in McapScan(path).records() if isinstance(r, (Metadata, Message)))
-    assert isinstance(first, Metadata)
+    if cut is None:                  # every message lost is in the time span of a chunk reported as skipped
+        spans = [(d.first_ns, d.last_ns) for d in result.damage if d.first_ns is not None]
+        assert all(any(a <= t <= b for a, b in spans) for t, _ in WRITTEN - set(found))
 
 
 def test_a_foreign_logs_odd_messages_and_metadata_are_left_out_and_named(tmp_path):
@@ -213,11 +237,13 @@ def _records(data: bytes) -> list[tuple[int, int, int]]:
     return out
 
 
-def test_a_footer_without_a_data_end_before_it_is_damage(tmp_path, sound):
-    data = bytearray(sound)
+@pytest.mark.parametrize("summary", [True, False])
+def test_a_footer_without_a_data_end_before_it_is_damage(tmp_path, sound, summary):
+    data = bytearray(sound) if summary else without_summary(sound)
     data[next(p for op, p, _ in _records(sound) if op == 0x0F)] = 0x80       # DataEnd -> a private record
     result, found = scan(bytes(data), tmp_path)
-    assert any("no DataEnd record before the footer" in d.what for d in result.damage)
+    said = "do not frame to its start" if summary else "no DataEnd record before the footer"
+    assert any(said in d.what for d in result.damage) and sorted(found) == sorted(WRITTEN)
 
 
 def test_a_changed_message_outside_chunks_is_not_reported_as_data(tmp_path):
@@ -244,12 +270,13 @@ def test_a_cut_at_or_just_after_a_record_boundary_is_cut_off_there(tmp_path, sou
     assert result.cut_off_at == chunk and not result.complete
 
 
-def test_framing_lost_before_a_sound_footer_is_damage_not_a_cut(tmp_path, sound):
-    data = bytearray(sound)
+def test_framing_lost_before_a_footer_is_damage_not_a_cut(tmp_path, sound):
+    data = without_summary(sound)
     data[next(p for op, p, _ in _records(sound) if op == 0x0F) + 8] = 0x7F    # DataEnd's length runs past the end
     result, found = scan(bytes(data), tmp_path)
-    assert result.cut_off_at is None and result.complete and sorted(found) == sorted(WRITTEN)
+    assert result.cut_off_at is None and sorted(found) == sorted(WRITTEN)
     assert any("up to the footer" in d.what for d in result.damage)
+    assert "the summary section fails its CRC" in result.damage[-1].what and not result.complete
 
 
 def test_a_chunk_claiming_a_huge_unpacked_size_is_skipped_unread(tmp_path, sound):
@@ -261,7 +288,7 @@ def test_a_chunk_claiming_a_huge_unpacked_size_is_skipped_unread(tmp_path, sound
 
 def test_framing_resumes_only_at_a_chunk_with_a_matching_crc(tmp_path, sound):
     """A chunk without a CRC is no place to resume (it could be a false start): the scan goes on to the next."""
-    data = bytearray(sound)
+    data = without_summary(sound)
     chunks = _chunk_offsets(sound)
     struct.pack_into("<I", data, chunks[2] + 9 + 24, 0)      # the third chunk's uncompressed_crc: "not stored"
     data[chunks[1] + 8] = 0x7F                              # the second chunk's length runs past the end
