@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import hashlib
 import os
 import shutil
 from pathlib import Path
@@ -21,8 +22,10 @@ def _discard(partial: Path) -> None:
 
 
 def partial_path(out: Path) -> Path:
-    """Where `out` is written before it is placed (same folder: the move is a rename)."""
-    return out.with_name(f".{out.name}.partial-{os.getpid()}")
+    """Where `out` is written before it is placed: the same folder (the move is a rename), a short name of its own
+    (a name that fits `out`'s folder must not fail here for its length)."""
+    digest = hashlib.sha256(out.name.encode()).hexdigest()[:12]
+    return out.with_name(f".hexapod-{os.getpid()}-{digest}.partial")
 
 
 def exists(out: Path) -> bool:
@@ -67,3 +70,14 @@ def write_new(out: Path, data: bytes, what: str, overwrite: bool = False) -> Non
         _discard(partial)
         raise HexapodError(f"{out}: {what} cannot be written ({error.strerror})") from None
     place(partial, out, what, overwrite)
+
+
+def make_folder(out_dir: Path, what: str) -> Path:
+    """`out_dir`, made with its parents if needed; a HexapodError naming the OS's reason if it cannot be."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise HexapodError(f"{out_dir}: the {what}'s output folder is an existing file (give --out a folder)")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise HexapodError(f"{out_dir}: the {what}'s output folder cannot be made ({error.strerror})") from None
+    return out_dir

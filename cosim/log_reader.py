@@ -47,7 +47,8 @@ class LogData:
         """instance -> its registry entry (None for an FMU the registry did not know), from the metadata;
         for a log without that record, every topic prefix with the prefix as its entry name."""
         if "components" in self.metadata:
-            return {name: _json_object(text).get("kind") for name, text in self.metadata["components"].items()}
+            kinds = {name: _json_object(text).get("kind") for name, text in self.metadata["components"].items()}
+            return {name: kind if isinstance(kind, str) else None for name, kind in kinds.items()}
         return {topic.split("/")[1]: topic.split("/")[1] for topic in self.series}
 
     def signals(self, instance: str) -> InstanceSignals:
@@ -56,11 +57,19 @@ class LogData:
         described = _json_object(self.metadata.get("components", {}).get(instance, "{}"))
         return InstanceSignals(instance, self.scenario_name,
                                {t[len(prefix):]: s for t, s in self.series.items() if t.startswith(prefix)},
-                               described.get("start_values", {}))
+                               start if isinstance(start := described.get("start_values"), dict) else {})
 
 
 #: Rows a SeriesBuilder column starts with; it doubles when full (at most half of it unused).
 FIRST_ROWS = 256
+
+
+def _array(value: object) -> np.ndarray:
+    """`value` as an array; a ragged list (a foreign writer's) as an object array, which no column takes."""
+    try:
+        return np.asarray(value)
+    except ValueError:
+        return np.empty(0, dtype=object)
 
 
 class _Column:
@@ -76,7 +85,7 @@ class _Column:
         return bool if self.kind == "b" else np.int64 if self.kind in "iu" else np.float64
 
     def put(self, row: int, value: object) -> None:
-        array = np.asarray(value)
+        array = _array(value)
         kind = array.dtype.kind
         if array.shape != self.shape or kind not in "biuf" or (kind == "b") != (self.kind == "b"):
             self.bad = True
@@ -108,7 +117,7 @@ class SeriesBuilder:
     def add(self, time_s: float, message: dict) -> None:
         if self.names is None:
             self.names = list(message)
-            self.columns = {name: _Column(np.asarray(message[name])) for name in self.names}
+            self.columns = {name: _Column(_array(message[name])) for name in self.names}
         if any(name not in message for name in self.names):
             return
         row = len(self.times)

@@ -8,6 +8,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from rich.markup import escape
 from rich.table import Table
 
 from components.errors import HexapodError
@@ -47,10 +48,10 @@ def command_build(args: argparse.Namespace) -> int:
 
     for name in component_names(args.components):
         started = time.perf_counter()
-        with console.status(f"building {name} ..."):
+        with console.status(escape(f"building {name} ...")):
             result = component(name).build(force=args.force)
         state = "built" if result.rebuilt else "up to date"
-        console.print(f"[bold]{name}[/]: {state} -> {result.path} ({time.perf_counter() - started:.1f} s)")
+        console.print(f"{name}: {state} -> {result.path} ({time.perf_counter() - started:.1f} s)")
     return 0
 
 
@@ -67,7 +68,7 @@ def command_verify(args: argparse.Namespace) -> int:
     all_passed = True
     for name in names:
         comp = component(name)
-        with console.status(f"{name}: building ...") as status:
+        with console.status(escape(f"{name}: building ...")) as status:
             fmu_path = comp.build().path
             # the FMUs of other components its checks drive (the robot walks under the CPG)
             partners = {other: component(other).build().path for other in comp.verify_with}

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from rich.markup import escape
 from rich.table import Table
 
 from components.errors import HexapodError, ScenarioError
@@ -95,7 +96,7 @@ def command_train(args: argparse.Namespace) -> int:
         writable(args.json, "the JSON summary", args.force)
     resume = None
     if args.resume is None:
-        with console.status(f"loading {args.scenario} (building FMUs if needed) ..."):
+        with console.status(escape(f"loading {args.scenario} (building FMUs if needed) ...")):
             system = load_system(args.scenario)
             check_learning_section(system)
         if not system.scenario.learning:
@@ -134,16 +135,19 @@ def command_train(args: argparse.Namespace) -> int:
 def _resume(args: argparse.Namespace) -> Checkpoint:
     """The checkpoint to continue (read once): its own training goes on, so the command line must name the scenario
     it trained (the same text) and, if given, its worker count; anything else is refused, not ignored."""
+    import tomllib
+
+    from cosim.scenario import load_scenario
     from learning.checkpoint import Checkpoint
 
     checkpoint = Checkpoint.load(args.resume)
     trained = checkpoint.meta["scenario_path"]
     try:
-        named = args.scenario.read_text()
-    except (OSError, UnicodeDecodeError) as error:
-        raise HexapodError(f"{args.scenario}: cannot be read ({getattr(error, 'strerror', None) or error}); "
-                           f"--resume {args.resume} goes on training {trained}, name that scenario") from None
-    if named != checkpoint.meta["scenario_text"]:
+        named = load_scenario(args.scenario).text        # as the training read it (a FIFO refused, CRLF kept)
+    except ScenarioError as error:
+        raise HexapodError(f"{error}; --resume {args.resume} goes on training {trained}, name that scenario") from None
+    if tomllib.loads(named) != tomllib.loads(checkpoint.meta["scenario_text"]):   # the same TOML data: line ends,
+        # comments and layout aside
         raise HexapodError(f"{args.scenario} is not the scenario {args.resume} was trained on ({trained}, whose text "
                            "the checkpoint holds); a resumed training goes on with its own scenario: name it, or start "
                            "a new training without --resume")
@@ -159,7 +163,7 @@ def command_evaluate(args: argparse.Namespace) -> int:
 
     if args.json:
         writable(args.json, "the JSON summary", args.force)
-    with console.status(f"evaluating {args.checkpoint} ..."):
+    with console.status(escape(f"evaluating {args.checkpoint} ...")):
         system, result, mean_action, termination = evaluate_checkpoint(args.checkpoint, args.scenario, args.out,
                                                                        not args.no_log)
     table = metrics_table(f"hexapod evaluate {args.checkpoint.name} on {system.scenario.name}", result)
@@ -176,9 +180,9 @@ def command_evaluate(args: argparse.Namespace) -> int:
 def command_sweep(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
+    from cosim.files import make_folder
     from cosim.run import stop_on_grid
     from cosim.system import load_system
-    from learning.output_dir import make_folder
     from learning.sweep import grid_axes, plot_sweep, sweep
 
     _check_backend(args)

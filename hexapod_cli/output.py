@@ -20,8 +20,8 @@ if TYPE_CHECKING:
     from cosim.system import System
 
 # Wide enough for the verify table when the output is a file or a pipe (rich defaults to 80 there). No emoji
-# codes: a range such as 0:90:4 or a user's name must print as typed.
-console = Console(width=None if sys.stdout.isatty() else 160, emoji=False)
+# codes and no markup: a range such as 0:90:4, a path with [brackets] or a user's name prints as typed.
+console = Console(width=None if sys.stdout.isatty() else 160, emoji=False, markup=False)
 error_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160, emoji=False, highlight=False)
 
 

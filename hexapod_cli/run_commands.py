@@ -7,6 +7,7 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
+from rich.markup import escape
 from rich.table import Table
 
 from components.errors import HexapodError
@@ -58,7 +59,7 @@ def command_run(args: argparse.Namespace) -> int:
 
     if args.json:
         writable(args.json, "the JSON summary", args.force)         # before the run, not after it
-    with console.status(f"loading {args.scenario} (building FMUs if needed) ..."):
+    with console.status(escape(f"loading {args.scenario} (building FMUs if needed) ...")):
         system = load_system(args.scenario)
     check_learning_section(system)
     for warning in system.warnings:
@@ -99,6 +100,7 @@ def _log_size(expected: float) -> None:
 
 
 def command_analyze(args: argparse.Namespace) -> int:
+    from cosim.files import make_folder
     from cosim.log_reader import read_log
     from cosim.metrics import log_metrics
     from cosim.plots import plot_all
@@ -116,7 +118,7 @@ def command_analyze(args: argparse.Namespace) -> int:
             print_warning(warning)
         metrics.append(found)
     out = args.out or args.logs[0].with_name(args.logs[0].stem + "-analysis")
-    plots = plot_all(logs, out)
+    plots = plot_all(logs, make_folder(out, "analysis"))
     if not plots and not any(metrics):
         raise HexapodError(f"{args.logs[0]}: nothing to analyze (no channels of a known component or FMU outputs)")
     if args.json:
@@ -149,6 +151,7 @@ def _is_training_log(path: Path) -> bool:
 
 def _analyze_training(args: argparse.Namespace) -> int:
     """The learning curve of a training log (one log at a time)."""
+    from cosim.files import make_folder
     from learning.plots import plot_learning_curve
     from learning.training_log import read_training_log
 
@@ -160,8 +163,7 @@ def _analyze_training(args: argparse.Namespace) -> int:
     metadata, episodes = log.metadata, log.episodes
     if not episodes:
         raise HexapodError(f"{args.logs[0]}: a training log without episodes")
-    out = args.out or args.logs[0].with_name(args.logs[0].stem + "-analysis")
-    out.mkdir(parents=True, exist_ok=True)
+    out = make_folder(args.out or args.logs[0].with_name(args.logs[0].stem + "-analysis"), "analysis")
     plot = plot_learning_curve(episodes, out, f"{Path(metadata.get('scenario_path', '')).stem}: learning curve")
     returns = [e["return"] for e in episodes]
     if args.json:
@@ -179,7 +181,7 @@ def command_export_ssp(args: argparse.Namespace) -> int:
     from cosim.system import load_system
 
     writable(args.out, "the SSP archive", args.force)
-    with console.status(f"exporting {args.scenario} (building scalar-interface FMUs if needed) ..."):
+    with console.status(escape(f"exporting {args.scenario} (building scalar-interface FMUs if needed) ...")):
         system = load_system(args.scenario)
         out = export_ssp(system, args.out, overwrite=args.force)
     console.print(f"{system.scenario.name}: SSP written to {out}")

@@ -10,6 +10,7 @@ from pathlib import Path
 from filelock import FileLock, Timeout
 
 from components.errors import HexapodError
+from cosim.files import make_folder
 
 #: The lock file in an output folder (left there; it is held only while its writer runs).
 LOCK_NAME = ".hexapod.lock"
@@ -17,17 +18,6 @@ LOCK_NAME = ".hexapod.lock"
 
 class OutputInUseError(HexapodError):
     """Another training or sweep is writing into the folder."""
-
-
-def make_folder(out_dir: Path, what: str) -> Path:
-    """`out_dir`, made with its parents if needed; a HexapodError naming the OS's reason if it cannot be."""
-    if out_dir.exists() and not out_dir.is_dir():
-        raise HexapodError(f"{out_dir}: the {what}'s output folder is an existing file (give --out a folder)")
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise HexapodError(f"{out_dir}: the {what}'s output folder cannot be made ({error.strerror})") from None
-    return out_dir
 
 
 @contextlib.contextmanager

@@ -167,8 +167,12 @@ class _Store:
             path.write_text(json.dumps(header) + "\n")
 
     def add(self, index: int, result: dict) -> None:
-        with self.path.open("a") as file:
-            file.write(json.dumps({"index": index, "result": result}) + "\n")
+        try:
+            with self.path.open("a") as file:
+                file.write(json.dumps({"index": index, "result": result}) + "\n")
+        except OSError as error:            # a full disk: the points so far stay, a rerun goes on from them
+            raise HexapodError(f"{self.path}: the sweep's points cannot be written ({error.strerror}); a rerun "
+                               "goes on from the points already there") from None
 
 
 def report(points: list[dict], axes: tuple[Axis, Axis], stop_s: float) -> dict:

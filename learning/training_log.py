@@ -165,14 +165,17 @@ def read_training_log(path: Path) -> TrainingLogData:
                 message = json.loads(record.data)
             except ValueError:
                 message = None
-            if not isinstance(message, dict):
+            episode = topics[record.channel_id] == EPISODE_TOPIC
+            required = (EPISODE_SCHEMA if episode else UPDATE_SCHEMA)["required"]
+            if not isinstance(message, dict) or any(key not in message for key in required):
                 skipped += 1
                 continue
-            (data.episodes if topics[record.channel_id] == EPISODE_TOPIC else data.updates).append(message)
+            (data.episodes if episode else data.updates).append(message)
     if not scan.complete:
         data.warnings.append(f"{path} is cut off or its end is damaged (a training that was killed?); read up to "
                              "its last sound chunk")
     data.warnings += [f"{path}: {damage}" for damage in scan.damage]
     if skipped:
-        data.warnings.append(f"{path}: {skipped} message(s) are not JSON objects; skipped")
+        data.warnings.append(f"{path}: {skipped} message(s) are not JSON objects with their schema's required "
+                             "fields; skipped")
     return data

@@ -187,7 +187,15 @@ def test_a_stopped_training_saves_a_checkpoint_that_resumes(tmp_path, cpg_fmu_pa
                      "--out", str(tmp_path / "resumed"))
     assert result.returncode == 0, result.stdout + result.stderr
     # issue 19 row 10: another (or a missing) scenario and another worker count were ignored with exit 0
-    for extra, said in (((str(LEARN_FLAT),), "is not the scenario"), ((str(tmp_path / "gone.toml"),), "cannot be read"),
+    crlf = tmp_path / "crlf.toml"                      # the same scenario with Windows line ends: the same data
+    crlf.write_bytes(scenario.read_bytes().replace(b"\n", b"\r\n"))
+    again = hexapod("train", str(crlf), "--resume", str(out / "interrupted.safetensors"), "--episodes",
+                    str(len(done) + 1), "--out", str(tmp_path / "crlf-resumed"))
+    assert again.returncode == 0, again.stderr
+    fifo = tmp_path / "fifo.toml"
+    os.mkfifo(fifo)
+    for extra, said in (((str(LEARN_FLAT),), "is not the scenario"), ((str(tmp_path / "gone.toml"),), "no such file"),
+                        ((str(fifo),), "not a regular file"),
                         ((str(scenario), "--workers", "2"), "leave --workers out")):
         refused = hexapod("train", *extra, "--resume", str(out / "interrupted.safetensors"), "--episodes",
                           str(len(done) + 1), "--out", str(tmp_path / "refused"))

@@ -82,6 +82,18 @@ def test_analyze_prints_metrics_and_writes_plots(tripod_log, tmp_path):
         assert (tmp_path / "plots" / f"{name}.png").stat().st_size > 10_000
 
 
+def test_user_text_prints_as_typed_and_an_out_that_is_a_file_is_named(tripod_log, tmp_path):
+    """Issue 19 rows 8-9 (review): a path with [/x] was a MarkupError after the plots were written; --out naming a
+    file was a FileExistsError."""
+    out = tmp_path / "[/x] :smile:"
+    result = hexapod("analyze", str(tripod_log), "--out", str(out))
+    assert result.returncode == 0 and f"in {out}" in result.stdout, result.stderr
+    afile = tmp_path / "afile"
+    afile.write_text("kept")
+    refused = hexapod("analyze", str(tripod_log), "--out", str(afile))
+    assert refused.returncode == 1 and "is an existing file" in refused.stderr and afile.read_text() == "kept"
+
+
 def test_analyze_compares_logs_as_json(tripod_log, tmp_path):
     result = hexapod("analyze", str(tripod_log), str(tripod_log), "--json", "--out", str(tmp_path))
     report = json.loads(result.stdout)

@@ -86,3 +86,10 @@ def test_a_write_that_fails_leaves_no_partial(tmp_path: Path):
     finally:
         resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_name_as_long_as_the_folder_takes_can_be_written(tmp_path: Path):
+    """Review: the partial name added 20 characters, so a 245-character name failed after the whole run."""
+    out = tmp_path / ("x" * 250 + ".json")
+    write_new(out, b"{}", "the summary")
+    assert out.read_bytes() == b"{}"

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from mcap.records import Message, Metadata
+from mcap.records import Message
 from mcap.writer import CompressionType, Writer
 
 from components.errors import LogError
@@ -319,3 +319,34 @@ def test_columns_grow_and_drop_a_row_missing_a_field():
     assert list(grown.times_s) == list(range(rows))
     short, _ = series_from_messages([(0, {"x": 1, "y": 2}), (1, {"x": 3}), (2, {"x": 4, "y": 5})])
     assert list(short.times_s) == [0, 2] and list(short.fields["x"]) == [1, 4] and len(short.fields["y"]) == 2
+
+
+def test_a_foreign_logs_ragged_fields_and_odd_component_records_are_tolerated(tmp_path):
+    """Review: a ragged list field, a component's kind that is a list and start values that are not a table were
+    internal errors in analyze."""
+    from cosim.log_reader import read_log
+
+    path = tmp_path / "foreign.mcap"
+    with path.open("wb") as file:
+        writer = Writer(file)
+        writer.start()
+        writer.add_metadata("components", {"robot": json.dumps({"kind": [1], "start_values": [2]})})
+        channel = writer.register_channel("/robot/base", "json",
+                                          writer.register_schema("hexapod.base", "jsonschema", b"{}"))
+        for i, data in enumerate([b'{"p": [[1, 2], [3]], "x": 1}', b'{"p": [[1], [2, 3]], "x": 2}']):
+            writer.add_message(channel, i, data, i, i)
+        writer.finish()
+    log = read_log(path)
+    assert log.instances() == {"robot": None} and log.signals("robot").start_values == {}
+    assert list(log.series["/robot/base"].fields) == ["x"] and "field(s) p are not numbers" in log.damage[-1]
+
+
+def test_training_records_without_their_required_fields_are_skipped(tmp_path, monkeypatch):
+    from learning import training_log
+
+    monkeypatch.setattr(training_log, "git_revision", lambda: "test")
+    path = tmp_path / "training.mcap"
+    with training_log.TrainingLog(path, {"scenario_path": "x"}) as log:
+        log.episode(1.0, {"episode": 1})                       # no "return": the learning curve needs it
+    data = training_log.read_training_log(path)
+    assert data.episodes == [] and "required fields; skipped" in data.warnings[-1]
