@@ -27,15 +27,17 @@ MAX_NAME_ATTEMPTS = 1000
 #: A run whose log is expected to be larger is refused unless asked (`hexapod run --large-log`): the default
 #: logging of tripod_flat writes 146 kB per simulated second (LZ4), so 10 GB is about 19 h of it.
 MAX_LOG_BYTES = 10e9
-#: Compressed size over `McapLog.point_bytes`' uncompressed estimate, measured per point (2 s against 8 s runs of
-#: tripod_flat and hill_course_supervised, default channels): 0.57-0.62 (LZ4), 0.33-0.36 (zstd), 1.20-1.22 (none:
-#: the indexes and chunk records on top).
-COMPRESSION_RATIO = {"lz4": 0.60, "zstd": 0.35, "none": 1.21}
+#: Bytes written per logged point over `McapLog.point_bytes` of the run's first point: a fitted factor, not a
+#: compression ratio (the first point, at rest, under-estimates later ones by about a fifth; the records and
+#: indexes add only 1.5 %). Fitted per point on 2 s against 8 s runs of tripod_flat and hill_course_supervised,
+#: default channels: 0.57-0.62 (LZ4), 0.33-0.36 (zstd), 1.20-1.22 (none); tests/fmu/test_log_size.py holds the
+#: estimate within 25 % on three scenarios, tripod_soft_sand not among those fitted.
+LOG_SIZE_FACTOR = {"lz4": 0.60, "zstd": 0.35, "none": 1.21}
 
 
 def expected_log_bytes(point_bytes: float, stop: StopTime, decimation: int, compression: str) -> float:
     """About how large a run's log will be: `point_bytes` (McapLog.point_bytes) at every logged point."""
-    return point_bytes * (stop.n_steps // decimation + 1) * COMPRESSION_RATIO[compression]
+    return point_bytes * (stop.n_steps // decimation + 1) * LOG_SIZE_FACTOR[compression]
 
 
 def size_text(size_bytes: float) -> str:

@@ -52,6 +52,7 @@ def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[arg
     evaluate.add_argument("--no-log", action="store_true", help="do not write a log")
     evaluate.add_argument("--json", type=Path, metavar="PATH", help="also write the summary as JSON")
     evaluate.add_argument("--force", action="store_true", help="overwrite an existing --json file")
+    evaluate.add_argument("--large-log", action="store_true", help="log even when the log is expected to pass 10 GB")
 
     sweep = commands.add_parser("sweep", help="fixed-action runs over a grid (velocity and energy surfaces)",
                                 description="Run the scenario at every point of a grid of its two declared "
@@ -158,14 +159,15 @@ def _resume(args: argparse.Namespace) -> Checkpoint:
 
 
 def command_evaluate(args: argparse.Namespace) -> int:
-    from cosim.run import run_summary
+    from cosim.run import MAX_LOG_BYTES, run_summary
     from learning.evaluate import evaluate_checkpoint
 
     if args.json:
         writable(args.json, "the JSON summary", args.force)
     with console.status(escape(f"evaluating {args.checkpoint} ...")):
-        system, result, mean_action, termination = evaluate_checkpoint(args.checkpoint, args.scenario, args.out,
-                                                                       not args.no_log)
+        system, result, mean_action, termination = evaluate_checkpoint(
+            args.checkpoint, args.scenario, args.out, not args.no_log,
+            max_log_bytes=None if args.large_log else MAX_LOG_BYTES)
     table = metrics_table(f"hexapod evaluate {args.checkpoint.name} on {system.scenario.name}", result)
     for name, value in mean_action.items():
         table.add_row(f"mean action {name}", f"{value:.4f}")

@@ -34,17 +34,21 @@ class Parser(argparse.ArgumentParser):
 
 
 def normalise_argv(argv: list[str]) -> tuple[list[str], bool]:
-    """(argv with a negative range glued to its option and --debug taken out, whether --debug was anywhere)."""
-    debug = "--debug" in argv
+    """(argv with a negative range glued to its option, also to an abbreviation of it, and --debug taken out,
+    whether --debug was there); nothing after a `--` is touched."""
+    end = argv.index("--") if "--" in argv else len(argv)
+    head, tail = argv[:end], argv[end:]
+    debug = "--debug" in head
     out: list[str] = []
-    for token in argv:
+    for token in head:
         if token == "--debug":
             continue
-        if out and out[-1] in RANGE_OPTIONS and _RANGE.match(token):
-            out[-1] = f"{out[-1]}={token}"
+        option = out[-1] if out else ""
+        if len(option) > 3 and any(o.startswith(option) for o in RANGE_OPTIONS) and _RANGE.match(token):
+            out[-1] = f"{option}={token}"
         else:
             out.append(token)
-    return out, debug
+    return out + tail, debug
 
 
 def parser() -> tuple[argparse.ArgumentParser, dict[str, Handler]]:

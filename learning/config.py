@@ -132,15 +132,18 @@ UPPER_BOUNDS: dict[str, tuple[float, str]] = {
     "episodes": (10**7, "the paper trains 1400; 10^7 episodes of 200 one-second actions are years of wall time"),
     "ddpg.buffer_size": (10**7, "the replay buffer is allocated up front: 424 bytes per transition with the "
                                 "paper's two actions (51 observations), 4.2 GB at the bound"),
-    "ddpg.batch_size": (65536, "a minibatch is drawn every update"),
-    "ddpg.learning_starts": (10**9, "random actions before the first update"),
-    "ddpg.updates_per_step": (1000, "each update is a forward and backward pass of both networks, about 1 ms"),
+    "ddpg.batch_size": (65536, "512 times the default 128; an update's time grows with it"),
+    "ddpg.learning_starts": (10**9, "a judgement bound, 100 times the buffer's: random steps beyond the buffer's "
+                                    "size are overwritten before the first update"),
+    "ddpg.updates_per_step": (1000, "an update (both networks forward and backward, batch 128, 64-64, one thread) "
+                                    "took 3.7-4.2 ms here on 2026-12-17: 1000 a step is about 4 s of learner time "
+                                    "per action"),
     "ddpg.actor_lr": (1.0, "an Adam step size of 1 moves each weight by about 1 per update"),
     "ddpg.critic_lr": (1.0, "an Adam step size of 1 moves each weight by about 1 per update"),
     "ddpg.exploration_noise": (10.0, "in units of the normalised action, whose range is [-1, 1]: beyond it almost "
                                      "every action is clipped to a bound"),
-    **{f"reward.{name}": (1e6, "the critic fits returns in float32: at 1e6 per step a 200-step return "
-                               "of 2e8 is past 2^24, where float32 no longer resolves 1")
+    **{f"reward.{name}": (1e6, "a judgement bound: the defaults are 0.05 to 100, and 10^4 times the largest "
+                               "is far past any weighting the terms need")
        for name in ("kv_per_m", "ke", "joint_speed_cost", "torque_cost", "orientation_cost", "height_cost",
                     "terminal")},
     "safety.max_joint_speed_rad_per_s": (1000.0, "about 260 times the servo's no-load speed"),

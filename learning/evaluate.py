@@ -16,7 +16,7 @@ import numpy as np
 
 from components.errors import MasterError, ScenarioError
 from cosim.master import Master
-from cosim.run import RunResult, run_scenario
+from cosim.run import MAX_LOG_BYTES, RunResult, run_scenario
 from cosim.scenario import load_scenario, scenario_variant
 from cosim.system import System, resolve
 from learning.checkpoint import Policy
@@ -104,7 +104,8 @@ class PolicyController:
 
 
 def evaluate_checkpoint(checkpoint_path: Path, scenario_path: Path | None = None, log_path: Path | None = None,
-                        log: bool = True, progress: Any = None) -> tuple[System, RunResult, dict[str, float], str]:  # noqa: ANN401
+                        log: bool = True, progress: Any = None,  # noqa: ANN401
+                        max_log_bytes: float | None = MAX_LOG_BYTES) -> tuple[System, RunResult, dict[str, float], str]:
     """One deterministic episode of a checkpoint's policy (a policy file, or a full checkpoint), on its training
     scenario or on `scenario_path`; the run's system and result, the mean action, and the termination ("" if it
     ran its whole length)."""
@@ -122,5 +123,6 @@ def evaluate_checkpoint(checkpoint_path: Path, scenario_path: Path | None = None
                             f"({', '.join(f'{a.input} [{a.low:g}, {a.high:g}]' for a in trained.actions)})")
     policy = PolicyController(checkpoint.actor(len(config.actions), trained.ddpg), config)
     stop = config.episode_steps * config.action_period_s + system.scenario.experiment.start_s
-    result = run_scenario(system, stop, log_path, log, progress=progress, controller=policy)
+    result = run_scenario(system, stop, log_path, log, progress=progress, controller=policy,
+                          max_log_bytes=max_log_bytes)
     return system, result, policy.mean_action(), policy.termination

@@ -13,6 +13,9 @@ def test_debug_is_taken_out_wherever_it_is_and_negative_ranges_glued():
         ["sweep", "s.toml", "--mu=-1:2:3", "--phase=-.5:1:2"], True)
     assert normalise_argv(["sweep", "--mu", "--phase", "1:2:3"]) == (["sweep", "--mu", "--phase", "1:2:3"], False)
     assert normalise_argv(["sweep", "--mu", "-h"]) == (["sweep", "--mu", "-h"], False)     # an option stays one
+    assert normalise_argv(["sweep", "--ph", "-180:90:4"]) == (["sweep", "--ph=-180:90:4"], False)   # abbreviated
+    assert normalise_argv(["run", "x", "--", "--debug", "--mu", "-1:2:3"]) == (
+        ["run", "x", "--", "--debug", "--mu", "-1:2:3"], False)                           # after --: as typed
 
 
 def test_debug_after_the_command_shows_the_traceback(monkeypatch, capsys):
