@@ -10,6 +10,7 @@ damaged; `LogData.damage` says what was skipped and where. Only the channel grou
 from __future__ import annotations
 
 import json
+import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,6 +22,7 @@ from components.errors import LogError
 from components.hooks import InstanceSignals, Series
 from cosim.channels import EVENTS_TOPIC
 from cosim.mcap_scan import McapScan
+from cosim.scenario import NOT_IN_NAMES
 
 
 @dataclass
@@ -41,7 +43,9 @@ class LogData:
 
     @property
     def scenario_name(self) -> str:
-        return self.metadata.get("scenario", {}).get("name", self.path.stem)
+        """The run's name, its unprintable characters (a foreign writer's escapes, bidirectional overrides) as '?'."""
+        name = self.metadata.get("scenario", {}).get("name", self.path.stem)
+        return "".join("?" if unicodedata.category(c) in NOT_IN_NAMES else c for c in name)
 
     def instances(self) -> dict[str, str | None]:
         """instance -> its registry entry (None for an FMU the registry did not know), from the metadata;
@@ -208,6 +212,6 @@ def _message(data: bytes) -> dict | None:
     except orjson.JSONDecodeError:
         try:
             message = json.loads(data)       # NaN and Infinity, which a foreign writer may use and orjson refuses
-        except ValueError:
+        except (ValueError, RecursionError):
             return None
     return message if isinstance(message, dict) else None

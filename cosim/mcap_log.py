@@ -11,6 +11,7 @@ readable up to its last complete chunk (cosim/log_reader.py).
 
 from __future__ import annotations
 
+import copy
 import datetime
 import json
 import platform
@@ -173,8 +174,10 @@ class McapLog:
             return len(orjson.dumps(message, option=orjson.OPT_SERIALIZE_NUMPY)) + MESSAGE_OVERHEAD_BYTES
 
         channels = sum(size(sampler.message(channel)) for channel in self.channels)
+        # a shallow copy of each stream is asked: a stream keeps state (the /tf one sends its fixed links at its
+        # first message), which the probe must leave as it found it
         extras = (size(m) for _, instance, topic in self._streams
-                  if (m := topic.message(sampler.views(instance), time_s)) is not None)
+                  if (m := copy.copy(topic.message)(sampler.views(instance), time_s)) is not None)
         return channels + sum(extras) / self.transforms_decimation
 
     def events(self, events: Iterable[MasterEvent]) -> None:

@@ -76,6 +76,9 @@ class Damage:
     first_ns: int | None = None    #: for a skipped chunk: the log times of its messages (from its index or header)
     last_ns: int | None = None
 
+    def __str__(self) -> str:
+        return f"bytes {self.start}-{self.end} ({self.end - self.start} bytes): {self.what}"
+
 
 @dataclass
 class _Summary:
@@ -97,8 +100,6 @@ class _Summary:
         elif isinstance(record, Statistics):
             self.message_counts = dict(record.channel_message_counts)
 
-    def __str__(self) -> str:
-        return f"bytes {self.start}-{self.end} ({self.end - self.start} bytes): {self.what}"
 
 
 def _defined(opcode: int) -> bool:

@@ -85,6 +85,11 @@ class LiveMetrics:
         return out
 
 
+#: What a component's metrics or plots raise on channels of another shape than theirs (a foreign writer's log
+#: that names one of our components): reported as a warning for that instance, the rest analysed.
+FOREIGN_DATA_ERRORS = (ValueError, IndexError, KeyError, TypeError)
+
+
 def log_metrics(log: LogData) -> tuple[dict[str, MetricsResult], list[str]]:
     """instance -> metrics from a log, and a warning for each instance whose groups are missing."""
     found: dict[str, MetricsResult] = {}
@@ -102,7 +107,11 @@ def log_metrics(log: LogData) -> tuple[dict[str, MetricsResult], list[str]]:
             continue
         series = [signals.groups[g] for g in accumulator.groups]
         n = min(len(s) for s in series)      # a cut-off log may end mid-point
-        accumulator.update(series[0].times_s[:n], {g: {name: values[:n] for name, values in s.fields.items()}
-                                                   for g, s in zip(accumulator.groups, series, strict=True)})
-        found[instance] = accumulator.result()
+        try:
+            accumulator.update(series[0].times_s[:n], {g: {name: values[:n] for name, values in s.fields.items()}
+                                                       for g, s in zip(accumulator.groups, series, strict=True)})
+            found[instance] = accumulator.result()
+        except FOREIGN_DATA_ERRORS as error:     # a log that names our component but is not shaped like its channels
+            warnings.append(f"{log.path}: no {kind} metrics for '{instance}': its channels are not shaped as "
+                            f"{kind}'s ({type(error).__name__}: {error})")
     return found, warnings

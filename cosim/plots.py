@@ -10,6 +10,7 @@ from components.hooks import InstanceSignals
 from components.plotting import plt, save
 from components.registry import COMPONENTS, GENERIC_GROUP, component
 from cosim.log_reader import LogData
+from cosim.metrics import FOREIGN_DATA_ERRORS
 
 #: At most this many scalar fields in one generic plot.
 MAX_GENERIC_FIELDS = 12
@@ -32,8 +33,9 @@ def plot_generic(signals: InstanceSignals, out: Path) -> Path | None:
     return save(figure, out / f"{signals.instance}_outputs.png")
 
 
-def plot_all(logs: list[LogData], out: Path) -> list[Path]:
-    """Every plot the logs have data for, per kind of component (overlays where a kind plots several runs)."""
+def plot_all(logs: list[LogData], out: Path, warnings: list[str] | None = None) -> list[Path]:
+    """Every plot the logs have data for, per kind of component (overlays where a kind plots several runs); a kind
+    whose channels are not shaped as its plots need (a foreign log) is left out, said in `warnings`."""
     out.mkdir(parents=True, exist_ok=True)
     by_kind: dict[str, list[InstanceSignals]] = {}
     paths: list[Path | None] = []
@@ -49,5 +51,9 @@ def plot_all(logs: list[LogData], out: Path) -> list[Path]:
             elif log is logs[0]:
                 paths.append(plot_generic(signals, out))
     for kind, runs in by_kind.items():
-        paths += component(kind).plots(runs, out)
+        try:
+            paths += component(kind).plots(runs, out)
+        except FOREIGN_DATA_ERRORS as error:
+            (warnings if warnings is not None else []).append(
+                f"no {kind} plots: the channels are not shaped as {kind}'s ({type(error).__name__}: {error})")
     return [p for p in paths if p is not None]

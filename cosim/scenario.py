@@ -33,6 +33,8 @@ _MISSING = object()
 #: wall time, so 10^8 steps are about three hours; a longer run is a mistake in `step` or `stop`
 #: more often than an intention (split it into several runs if it is one).
 MAX_COMMUNICATION_STEPS = 100_000_000
+#: Largest communication step: 10^4 of the robot's 1 ms sub-steps in one doStep, about a second of wall time.
+MAX_STEP_S = 10.0
 #: Upper bound on |start| and stop - start (s): beyond it the time grid t0 + n h loses the
 #: microsecond resolution of a communication point in double precision (2^53 ulp ~ 1e-16 relative).
 MAX_TIME_S = 1.0e9
@@ -315,7 +317,9 @@ def _experiment(table: TomlTable) -> Experiment:
         None if v > start else f"must be after start ({start} s)") or (
         None if v - start <= MAX_TIME_S else f"stop - start must be at most {MAX_TIME_S:g} s"))
     step = table.take("step", float, 0.01, lambda v: _positive(v) or (
-        None if v >= MIN_STEP_S else f"must be at least {MIN_STEP_S:g} s"))
+        None if v >= MIN_STEP_S else f"must be at least {MIN_STEP_S:g} s") or (
+        None if v <= MAX_STEP_S else f"must be at most {MAX_STEP_S:g} s (one step is one doStep of every FMU: "
+                                     "the robot's 1 ms sub-steps run inside it, and Ctrl-C waits for it to end)"))
     algorithm = table.take("algorithm", str, "gauss-seidel",
                            lambda v: None if v in ALGORITHMS else f"must be one of {', '.join(ALGORITHMS)}")
     halvings = table.take("max_step_halvings", int, 4,

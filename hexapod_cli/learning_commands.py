@@ -152,6 +152,10 @@ def _resume(args: argparse.Namespace) -> Checkpoint:
         raise HexapodError(f"{args.scenario} is not the scenario {args.resume} was trained on ({trained}, whose text "
                            "the checkpoint holds); a resumed training goes on with its own scenario: name it, or start "
                            "a new training without --resume")
+    if args.episodes is not None and args.episodes < len(checkpoint.episodes):
+        raise HexapodError(f"--episodes {args.episodes}: {args.resume} holds {len(checkpoint.episodes)} episodes "
+                           "already, and a resumed training goes on from them (its final checkpoint and training "
+                           "log would lose the later ones); give more, or evaluate the checkpoint")
     if args.workers is not None and args.workers != checkpoint.workers:
         raise HexapodError(f"--workers {args.workers}: {args.resume} was trained with {checkpoint.workers} worker(s) "
                            "and goes on with them (its exact continuation needs them); leave --workers out")

@@ -21,7 +21,7 @@ if TYPE_CHECKING:
 
 # Wide enough for the verify table when the output is a file or a pipe (rich defaults to 80 there). No emoji
 # codes and no markup: a range such as 0:90:4, a path with [brackets] or a user's name prints as typed.
-console = Console(width=None if sys.stdout.isatty() else 160, emoji=False, markup=False)
+console = Console(width=None if sys.stdout.isatty() else 160, emoji=False, markup=False, soft_wrap=True)
 error_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160, emoji=False, highlight=False)
 
 

@@ -118,7 +118,10 @@ def command_analyze(args: argparse.Namespace) -> int:
             print_warning(warning)
         metrics.append(found)
     out = args.out or args.logs[0].with_name(args.logs[0].stem + "-analysis")
-    plots = plot_all(logs, make_folder(out, "analysis"))
+    plot_warnings: list[str] = []
+    plots = plot_all(logs, make_folder(out, "analysis"), plot_warnings)
+    for warning in plot_warnings:
+        print_warning(warning)
     if not plots and not any(metrics):
         raise HexapodError(f"{args.logs[0]}: nothing to analyze (no channels of a known component or FMU outputs)")
     if args.json:

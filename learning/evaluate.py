@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from components.errors import MasterError, ScenarioError
+from components.errors import CheckpointError, MasterError, ScenarioError
 from cosim.master import Master
 from cosim.run import MAX_LOG_BYTES, RunResult, run_scenario
 from cosim.scenario import load_scenario, scenario_variant
@@ -23,7 +23,7 @@ from learning.checkpoint import Policy
 from learning.config import LearningConfig, ResetConfig, parse_learning
 from learning.ddpg import Ddpg
 from learning.env import HexapodEnv, mean_action_values
-from learning.features import Reading, action_values, observation
+from learning.features import Reading, action_values, observation, observation_size
 from learning.period import ActionPeriods, instability_event
 
 #: The settled velocity is the mean over the second half of an evaluation episode: the first half carries the
@@ -121,6 +121,10 @@ def evaluate_checkpoint(checkpoint_path: Path, scenario_path: Path | None = None
         raise ScenarioError(str(scenario.path), "learning.actions",
                             "its actions or observation differ from those the policy was trained with "
                             f"({', '.join(f'{a.input} [{a.low:g}, {a.high:g}]' for a in trained.actions)})")
+    expected = observation_size(len(config.actions), config.realised_phase)
+    if checkpoint.n_observations != expected:
+        raise CheckpointError(str(checkpoint_path), f"its actor takes {checkpoint.n_observations} observations; the "
+                                                    f"scenario gives {expected} (a policy for another observation)")
     policy = PolicyController(checkpoint.actor(len(config.actions), trained.ddpg), config)
     stop = config.episode_steps * config.action_period_s + system.scenario.experiment.start_s
     result = run_scenario(system, stop, log_path, log, progress=progress, controller=policy,

@@ -134,10 +134,21 @@ def _free_name(path: Path, stem: str) -> Path:
     raise HexapodError(f"{path.parent}: no free name for the replaced sweep points")
 
 
+def _sound(result: object, point: dict) -> bool:
+    """Whether a stored result is one this sweep could have written for `point`: its action, finite numbers, a
+    boolean fall (a damaged or edited line is computed again rather than trusted)."""
+    if not isinstance(result, dict) or result.get("action") != point or not isinstance(result.get("fell"), bool):
+        return False
+    velocities = [result.get(k) for k in ("forward_velocity_cm_per_s", "settled_velocity_cm_per_s")]
+    others = [v for k, v in result.items() if k not in ("action", "fell")]
+    return all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in velocities) and \
+        all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in others)   # a cost of transport may be inf
+
+
 def _json_line(line: str) -> object:
     try:
         return json.loads(line)
-    except ValueError:
+    except (ValueError, RecursionError):
         return None
 
 
@@ -149,14 +160,17 @@ class _Store:
         self.note: str | None = None
         lines = path.read_text(errors="replace").splitlines() if path.exists() else []
         if lines and _json_line(lines[0]) == header:
+            if not path.read_bytes().endswith(b"\n"):   # a line cut off: the next point starts a line of its own
+                with path.open("a") as file:
+                    file.write("\n")
             for line in lines[1:]:
                 try:
                     entry = json.loads(line)
                     index, result = entry["index"], entry["result"]
-                except (json.JSONDecodeError, KeyError, TypeError):   # a line cut off by the interruption
+                except (ValueError, KeyError, TypeError, RecursionError):   # a line cut off by the interruption
                     continue
-                if isinstance(index, int) and 0 <= index < len(results) and isinstance(result, dict):
-                    results[index] = result
+                if isinstance(index, int) and 0 <= index < len(results) and _sound(result, header["points"][index]):
+                    results[index] = result                # anything else is computed again
         else:
             path.parent.mkdir(parents=True, exist_ok=True)
             if lines:             # another sweep's points (or a damaged header): kept, never overwritten

@@ -196,9 +196,10 @@ def test_a_stopped_training_saves_a_checkpoint_that_resumes(tmp_path, cpg_fmu_pa
     os.mkfifo(fifo)
     for extra, said in (((str(LEARN_FLAT),), "is not the scenario"), ((str(tmp_path / "gone.toml"),), "no such file"),
                         ((str(fifo),), "not a regular file"),
-                        ((str(scenario), "--workers", "2"), "leave --workers out")):
-        refused = hexapod("train", *extra, "--resume", str(out / "interrupted.safetensors"), "--episodes",
-                          str(len(done) + 1), "--out", str(tmp_path / "refused"))
+                        ((str(scenario), "--workers", "2"), "leave --workers out"),
+                        ((str(scenario), "--episodes", "1"), "episodes already")):
+        refused = hexapod("train", "--resume", str(out / "interrupted.safetensors"), "--episodes", str(len(done) + 1),
+                          "--out", str(tmp_path / "refused"), *extra)
         assert refused.returncode == 1 and said in refused.stderr, refused.stderr
 
 

@@ -71,10 +71,19 @@ def test_an_interrupted_sweep_continues_from_its_points(tmp_path, cpg_fmu_path, 
     flat = load_scenario(LEARN_FLAT)
     again = sweep(flat, axes, 2.0, workers=2, store=store, progress=lambda n, total: seen.append(n))
     assert seen[0] == 2 and _without_timings(again) == _without_timings(whole)
+    edited = store.read_text().splitlines()                # a stored result that is not its point's: computed again
+    entry = json.loads(edited[1])
+    entry["result"] = {**entry["result"], "forward_velocity_cm_per_s": float("nan")}
+    store.write_text("\n".join([edited[0], json.dumps(entry), *edited[2:]]) + "\n")
+    seen.clear()
+    assert _without_timings(sweep(flat, axes, 2.0, workers=2, store=store,
+                                  progress=lambda n, total: seen.append(n))) == _without_timings(whole)
+    assert seen[0] == 3                                    # three of the four kept, the edited one run again
+    held = len(store.read_text().splitlines())
     other = sweep(flat, axes, 3.0, workers=1, store=store, progress=lambda n, total: seen.append(n))
     assert other["stop_s"] == 3.0 and seen[-5] == 0                     # another stop time: started over
     kept = [p for p in tmp_path.iterdir() if p.name.startswith("points-replaced-")]  # the other sweep's points kept
-    assert len(kept) == 1 and len(kept[0].read_text().splitlines()) == 5 and "moved to" in other["notes"][0]
+    assert len(kept) == 1 and len(kept[0].read_text().splitlines()) == held and "moved to" in other["notes"][0]
     store.write_text("{not json\n")                                      # a damaged header: kept aside too
     assert sweep(flat, axes, 3.0, workers=1, store=store)["notes"]
     assert len([p for p in tmp_path.iterdir() if p.name.startswith("points-replaced-")]) == 2   # neither lost

@@ -144,6 +144,7 @@ def test_analyze_skips_a_damaged_chunk_reads_the_rest_and_says_so(tripod_log, tm
     result = hexapod("analyze", str(damaged), "--json", "--out", str(tmp_path / "plots"))
     assert result.returncode == 0, result.stderr
     assert "warning:" in result.stderr and ("fails its CRC" in result.stderr or "does not decompress" in result.stderr)
+    assert "Damage(" not in result.stderr and f": bytes {start}-" in result.stderr
     assert json.loads(result.stdout)["logs"][0]["damage"] == log.damage
 
 

@@ -90,7 +90,8 @@ def test_a_changed_byte_in_a_chunk_skips_that_chunk_only(tmp_path, compression):
     assert len(chunks) >= 5
     data[chunks[2] + 80] ^= 0x04                # inside the third chunk's records
     result, found = scan(bytes(data), tmp_path)
-    assert len(result.damage) == 1 and "a chunk fails its CRC" in str(result.damage[0])
+    assert len(result.damage) == 1 and str(result.damage[0]).startswith(f"bytes {chunks[2]}-")   # a sentence
+    assert "a chunk fails its CRC" in str(result.damage[0]) and "Damage(" not in str(result.damage[0])
     assert result.damage[0].start == chunks[2] and result.damage[0].end < chunks[3]    # its message indexes follow
     lost = WRITTEN - set(found)
     assert set(found) < WRITTEN and 0 < len(lost) <= 15      # one chunk's messages, no more

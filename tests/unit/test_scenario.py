@@ -30,6 +30,8 @@ MISTAKES = [
     ("no stop", _edit("stop = 1.0\n", ""), "is missing (expected a number)", "experiment.stop"),
     ("stop before start", _edit("stop = 1.0", "start = 2.0\nstop = 1.0"), "must be after start", "experiment.stop"),
     ("negative step", _edit("step = 0.01", "step = -0.01"), "must be a positive number", "experiment.step"),
+    ("huge step", _edit("stop = 1.0\nstep = 0.01", "stop = 100000.0\nstep = 100000.0"), "must be at most 10 s",
+     "experiment.step"),
     ("fractional steps", _edit("step = 0.01", "step = 0.3"), "whole number of steps", "experiment.step"),
     ("unknown algorithm", _edit("step = 0.01", 'step = 0.01\nalgorithm = "euler"'),
      "must be one of jacobi, gauss-seidel", "experiment.algorithm"),
