@@ -1,5 +1,3 @@
-import sys
+from hexapod_cli import entry
 
-from hexapod_cli.main import main
-
-sys.exit(main())
+entry()

@@ -67,9 +67,13 @@ def parser() -> tuple[argparse.ArgumentParser, dict[str, Handler]]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    root, handlers = parser()
-    argv, debug = normalise_argv(sys.argv[1:] if argv is None else list(argv))
-    args = root.parse_args(argv)
+    try:
+        root, handlers = parser()
+        argv, debug = normalise_argv(sys.argv[1:] if argv is None else list(argv))
+        args = root.parse_args(argv)
+    except KeyboardInterrupt:              # Ctrl-C before the command started: nothing to finish
+        error_console.print("interrupted")
+        return 130
     args.debug = debug
     if args.command is None:
         root.print_help()

@@ -30,3 +30,14 @@ def test_a_usage_error_is_one_line_and_exit_code_1(capsys):
         main(["no-such-command"])
     err = capsys.readouterr().err
     assert stop.value.code == 1 and "usage: hexapod" in err and len(err.strip().splitlines()) == 1
+
+
+def test_ctrl_c_before_the_command_starts_is_one_line_and_130(monkeypatch, capsys):
+    """Hostile test: Ctrl-C during start-up printed a traceback."""
+    from hexapod_cli import main as main_module
+
+    def interrupted() -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(main_module, "parser", interrupted)
+    assert main([]) == 130 and capsys.readouterr().err.strip() == "interrupted"
