@@ -180,7 +180,7 @@ def read_log(path: Path | str) -> LogData:
         elif isinstance(record, Message) and record.channel_id in channels:
             seen[record.channel_id] = seen.get(record.channel_id, 0) + 1
             topic = channels[record.channel_id]
-            message = _message(record.data)
+            message = json_object_message(record.data)
             if message is None:
                 unreadable[topic] = unreadable.get(topic, 0) + 1
             elif topic == EVENTS_TOPIC:
@@ -206,7 +206,8 @@ def read_log(path: Path | str) -> LogData:
     return log
 
 
-def _message(data: bytes) -> dict | None:
+def json_object_message(data: bytes) -> dict | None:
+    """A message's JSON object, or None for anything else (not JSON, nested past the decoder, not an object)."""
     try:
         message = orjson.loads(data)
     except orjson.JSONDecodeError:

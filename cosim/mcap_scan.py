@@ -102,6 +102,17 @@ class _Summary:
 
 
 
+def _span(times: tuple[int, int], source: str) -> str:
+    """'messages of t = a-b s <source>': a skipped chunk's time span, for its damage entry."""
+    return f"messages of t = {times[0] / 1e9:.6g}-{times[1] / 1e9:.6g} s {source}"
+
+
+def _summary_crc_matches(view: mmap.mmap, start: int, footer_at: int, stored: int) -> bool:
+    """Whether the summary (from `start`) and the footer up to its CRC field match the CRC it stores."""
+    with memoryview(view) as whole:
+        return zlib.crc32(whole[start:footer_at + _FOOTER_BYTES - 4]) == stored
+
+
 def _defined(opcode: int) -> bool:
     """An opcode of the specification, or one of the private range (0x80-0xFF) a reader must skip."""
     return opcode in Opcode._value2member_map_ or opcode >= 0x80
@@ -261,9 +272,8 @@ class McapScan:
         start = footer.summary_start
         if not footer.summary_crc or not len(MAGIC) <= start <= footer_at:
             return None
-        with memoryview(view) as whole:
-            if zlib.crc32(whole[start:footer_at + _FOOTER_BYTES - 4]) != footer.summary_crc:
-                return None
+        if not _summary_crc_matches(view, start, footer_at, footer.summary_crc):
+            return None
         summary, position = _Summary(start=start), start
         try:
             while position < footer_at:
@@ -311,7 +321,7 @@ class McapScan:
         try:
             return _parse(opcode, view[offset + _HEAD.size:end])
         except _PARSE_ERRORS as error:
-            span = f" (messages of t = {times[0] / 1e9:.6g}-{times[1] / 1e9:.6g} s as the index says)" if times else ""
+            span = f" ({_span(times, 'as the index says')})" if times else ""
             self.damage.append(Damage(offset, end, f"an indexed {what} does not parse ({error}); skipped{span}",
                                       *(times or (None, None))))
             return None
@@ -321,7 +331,7 @@ class McapScan:
     def _chunk_records(self, chunk: Chunk, start: int, end: int, times: tuple[int, int] | None = None,
                        source: str = "as its header says") -> Iterator[McapRecord]:
         times = times or (chunk.message_start_time, chunk.message_end_time)
-        span = f"messages of t = {times[0] / 1e9:.6g}-{times[1] / 1e9:.6g} s {source}"
+        span = _span(times, source)
         if chunk.uncompressed_size > MAX_CHUNK_UNCOMPRESSED_BYTES:
             self.damage.append(Damage(start, end, f"a chunk claims {chunk.uncompressed_size} bytes unpacked (more "
                                                   f"than {MAX_CHUNK_UNCOMPRESSED_BYTES}); skipped ({span})", *times))
@@ -376,9 +386,8 @@ class McapScan:
         if summary_start > position:
             self.damage.append(Damage(position, len(view), "the footer points past itself"))
             return
-        crc_end = position + _FOOTER_BYTES - 4
-        if footer.summary_crc and zlib.crc32(view[summary_start:crc_end]) != footer.summary_crc:
-            self.damage.append(Damage(summary_start, crc_end, "the summary section fails its CRC"))
+        if footer.summary_crc and not _summary_crc_matches(view, summary_start, position, footer.summary_crc):
+            self.damage.append(Damage(summary_start, position + _FOOTER_BYTES - 4, "the summary section fails its CRC"))
             return
         tail = position + _HEAD.size + len(body)
         if view[tail:] != MAGIC:

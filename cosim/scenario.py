@@ -33,7 +33,8 @@ _MISSING = object()
 #: wall time, so 10^8 steps are about three hours; a longer run is a mistake in `step` or `stop`
 #: more often than an intention (split it into several runs if it is one).
 MAX_COMMUNICATION_STEPS = 100_000_000
-#: Largest communication step: 10^4 of the robot's 1 ms sub-steps in one doStep, about a second of wall time.
+#: Largest communication step: 10^4 of the robot's 1 ms sub-steps in one doStep (about 0.13 s of wall time at the
+#: committed bench's 13.1 us a sub-step), during which Ctrl-C waits.
 MAX_STEP_S = 10.0
 #: Upper bound on |start| and stop - start (s): beyond it the time grid t0 + n h loses the
 #: microsecond resolution of a communication point in double precision (2^53 ulp ~ 1e-16 relative).
@@ -412,7 +413,7 @@ def _connections(root: TomlTable, component_names: set[str]) -> list[Connection]
     return connections
 
 
-#: Largest scenario file read (the shipped ones are 1-3 kB; a course of hundreds of regions is tens of kB).
+#: Largest scenario file read: a judgement bound, about 370 times the largest shipped scenario (2.9 kB).
 MAX_SCENARIO_BYTES = 2**20
 
 

@@ -19,6 +19,7 @@ from mcap.writer import CompressionType, Writer
 
 from components.errors import LogError
 from cosim.interrupts import deferred_interrupts
+from cosim.log_reader import json_object_message
 from cosim.mcap_log import git_revision, ns
 from cosim.mcap_scan import McapScan
 from cosim.versions import package_version
@@ -161,13 +162,10 @@ def read_training_log(path: Path) -> TrainingLogData:
         elif isinstance(record, Channel):
             topics[record.id] = record.topic
         elif isinstance(record, Message) and topics.get(record.channel_id) in (EPISODE_TOPIC, UPDATE_TOPIC):
-            try:
-                message = json.loads(record.data)
-            except ValueError:
-                message = None
+            message = json_object_message(record.data)
             episode = topics[record.channel_id] == EPISODE_TOPIC
             required = (EPISODE_SCHEMA if episode else UPDATE_SCHEMA)["required"]
-            if not isinstance(message, dict) or any(key not in message for key in required):
+            if message is None or any(key not in message for key in required):
                 skipped += 1
                 continue
             (data.episodes if episode else data.updates).append(message)
