@@ -351,3 +351,11 @@ def test_training_records_without_their_required_fields_are_skipped(tmp_path, mo
         log.episode(1.0, {"episode": 1})                       # no "return": the learning curve needs it
     data = training_log.read_training_log(path)
     assert data.episodes == [] and "required fields; skipped" in data.warnings[-1]
+
+
+def test_a_message_nested_past_the_decoder_is_no_object():
+    """Hostile test: a message of 10^5 nested lists was a RecursionError in analyze (and in the training log)."""
+    from cosim.log_reader import json_object_message
+
+    assert json_object_message(b"[" * 100_000 + b"]" * 100_000) is None
+    assert json_object_message(b'{"x": NaN}')["x"] != 0.0 and json_object_message(b"[1]") is None
