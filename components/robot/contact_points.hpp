@@ -63,7 +63,8 @@ void frame_point(Context &ctx, const VectorV &v, pinocchio::FrameIndex frame, in
 
 /* Contact points at (q, v) and, where the terrain is granular (rft), the plates. Jacobians only for what is
  * below its region's surface (the rest carries no force). With `kinematics_done` the caller has already run a
- * pass that fills data.oMi and data.J (CRBA in the WORLD convention). */
+ * pass that fills data.oMi and data.J (CRBA in the WORLD convention, or forwardKinematics then
+ * computeJointJacobians(model, data)). */
 void contact_points(Context &ctx, const ModelInternal &s, Points &points, bool kinematics_done = false) {
     const Eigen::Map<const Eigen::Matrix<double, ROBOT_NQ, 1>> q(s.q);
     const Eigen::Map<const VectorV> v(s.v);

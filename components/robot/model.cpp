@@ -45,8 +45,13 @@ fmi3Status update_outputs(Instance *inst) {
     const ModelInternal &s = inst->data.internal;
     const Eigen::Map<const Eigen::Matrix<double, ROBOT_NQ, 1>> q(s.q);
     const Eigen::Map<const VectorV> v(s.v);
-    Points points;
-    contact_points(ctx, s, points);
+    /* One kinematics pass for the contact points and the energies (placements, velocities, then the Jacobians
+     * from those placements), into scratch kept between calls (Points is about 15 kB). */
+    pinocchio::forwardKinematics(ctx.model, *ctx.data, q, v);
+    pinocchio::computeJointJacobians(ctx.model, *ctx.data);
+    thread_local Points points;
+    points.clear();
+    contact_points(ctx, s, points, true);
     const Eigen::Quaterniond quaternion(s.q[QUATERNION_W], s.q[QUATERNION_X], s.q[QUATERNION_X + 1],
                                         s.q[QUATERNION_X + 2]);
     const Matrix3 rotation = quaternion.normalized().toRotationMatrix();
@@ -103,8 +108,8 @@ fmi3Status update_outputs(Instance *inst) {
     var.window_peak_tilt[1] = s.peak_tilt[1];
     var.window_peak_friction_ratio = s.peak_friction_ratio;
     var.window_fallen = s.fallen_in_window != 0 || var.fallen;
-    var.kinetic_energy = pinocchio::computeKineticEnergy(ctx.model, *ctx.data, q, v);   /* runs the kinematics */
-    var.potential_energy = pinocchio::computePotentialEnergy(ctx.model, *ctx.data);     /* from their placements */
+    var.kinetic_energy = pinocchio::computeKineticEnergy(ctx.model, *ctx.data);     /* from the pass above */
+    var.potential_energy = pinocchio::computePotentialEnergy(ctx.model, *ctx.data);
     var.stored_energy = stored_energy(var, s, points);
     return fmi3OK;
 }
