@@ -2,8 +2,10 @@
 log by `hexapod analyze`. Both see the same points (the logged ones, the last point included), so
 they print the same numbers.
 
-Live samples are kept as raw copies of the sampler's buffers for at most BATCH_SAMPLES points and
-then handed over as arrays, so the per-point cost is a few buffer copies and memory stays flat.
+Live samples are copied from the sampler's buffers into preallocated rows of BATCH_SAMPLES points and
+handed over as arrays when the rows are full, so the per-point cost is a few row copies and memory stays flat.
+A log is fed to the accumulators in the same batches, so its sums are taken in the same order: the same
+numbers to the last bit.
 """
 
 from __future__ import annotations
@@ -21,38 +23,39 @@ BATCH_SAMPLES = 512
 
 
 class _InstanceFeed:
-    """Batches one instance's samples for its accumulator."""
+    """Batches one instance's samples for its accumulator: each read's blocks copied into preallocated rows."""
 
     def __init__(self, accumulator: RunMetrics, channels: dict[str, Channel], sampler: Sampler) -> None:
         self.accumulator = accumulator
         self.channels = [channels[g] for g in accumulator.groups]
         self.reader = sampler.readers[self.channels[0].component]
-        self.times: list[float] = []
-        self.rows: list[list[np.ndarray]] = [[] for _ in self.reader.blocks]
+        self.times = np.empty(BATCH_SAMPLES)
+        #: per reader block, (BATCH_SAMPLES, block size) of its type
+        self.rows = [np.empty((BATCH_SAMPLES, block.size), block.dtype) for block in self.reader.blocks]
+        self.count = 0
 
     def record(self, time_s: float) -> None:
-        self.times.append(time_s)
+        i = self.count
+        self.times[i] = time_s
         for rows, block in zip(self.rows, self.reader.blocks, strict=True):
-            rows.append(block.copy())
-        if len(self.times) >= BATCH_SAMPLES:
+            rows[i] = block
+        self.count = i + 1
+        if self.count == BATCH_SAMPLES:
             self.flush()
 
     def flush(self) -> None:
-        if not self.times:
+        n = self.count
+        if not n:
             return
-        n = len(self.times)
-        stacked = [np.array(rows) for rows in self.rows]
         groups = {}
         for channel in self.channels:
             fields = {}
             for f in channel.fields:
                 block, start, stop = self.reader.layout[f.variable.name]
-                fields[f.name] = stacked[block][:, start:stop].reshape((n, *f.shape))
+                fields[f.name] = self.rows[block][:n, start:stop].reshape((n, *f.shape))
             groups[channel.group] = fields
-        self.accumulator.update(np.array(self.times), groups)
-        self.times.clear()
-        for rows in self.rows:
-            rows.clear()
+        self.accumulator.update(self.times[:n], groups)
+        self.count = 0
 
 
 class LiveMetrics:
@@ -108,8 +111,11 @@ def log_metrics(log: LogData) -> tuple[dict[str, MetricsResult], list[str]]:
         series = [signals.groups[g] for g in accumulator.groups]
         n = min(len(s) for s in series)      # a cut-off log may end mid-point
         try:
-            accumulator.update(series[0].times_s[:n], {g: {name: values[:n] for name, values in s.fields.items()}
-                                                       for g, s in zip(accumulator.groups, series, strict=True)})
+            for start in range(0, n, BATCH_SAMPLES):     # the live run's batches: its sums in the same order
+                stop = min(start + BATCH_SAMPLES, n)
+                accumulator.update(series[0].times_s[start:stop],
+                                   {g: {name: values[start:stop] for name, values in s.fields.items()}
+                                    for g, s in zip(accumulator.groups, series, strict=True)})
             found[instance] = accumulator.result()
         except FOREIGN_DATA_ERRORS as error:     # a log that names our component but is not shaped like its channels
             warnings.append(f"{log.path}: no {kind} metrics for '{instance}': its channels are not shaped as "

@@ -140,3 +140,18 @@ def test_ctrl_c_while_the_log_closes_still_finishes_it(tmp_path, monkeypatch, cp
         run_scenario(system, log_path=tmp_path / "closing.mcap")
     log = read_log(tmp_path / "closing.mcap")
     assert not log.truncated and log.series["/robot/base"].times_s[-1] == pytest.approx(0.2)
+
+
+def test_live_metrics_equal_the_logs_across_many_batches(tmp_path, monkeypatch, cpg_fmu_path, robot_fmu_path):
+    """Live samples are batched into reused rows: with a batch of 7 points a 3 s run (151 points) fills and reuses
+    them 21 times and ends on a part batch; the metrics still equal those computed from the log."""
+    from cosim import metrics
+    from cosim.metrics import log_metrics
+
+    monkeypatch.setattr(metrics, "BATCH_SAMPLES", 7)
+    system = resolve(scenario_variant(parse_scenario(Path("scenarios/tripod_flat.toml").read_text(),
+                                                     "scenarios/tripod_flat.toml"), {"experiment.stop": 3.0}))
+    result = run_scenario(system, log_path=tmp_path / "run.mcap")
+    found, _ = log_metrics(read_log(result.log_path))
+    assert result.main_metrics.as_dict() == found["robot"].as_dict()
+    assert result.main_metrics.distance_m > 0.01
