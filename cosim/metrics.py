@@ -72,6 +72,17 @@ class LiveMetrics:
             if all(g in channels for g in accumulator.groups):
                 self._feeds[resolved.name] = _InstanceFeed(accumulator, channels, sampler)
 
+    @staticmethod
+    def channels_needed(system: System) -> list[Channel]:
+        """The channels the metrics read (a run without a log samples only these)."""
+        needed = []
+        for resolved in system.components:
+            entry = resolved.entry()
+            if entry is not None and entry.metrics is not None:
+                groups = entry.metrics.groups
+                needed += [c for c in resolved.channels if c.group in groups]
+        return needed
+
     def record(self, time_s: float) -> None:
         """The sampler's last read, at `time_s` (taken at the log's nanosecond resolution, as analyze sees it)."""
         logged_time_s = round(time_s * 1e9) / 1e9

@@ -159,8 +159,9 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
         try:
             with deferred_interrupts():
                 writer = open_log(system, master, log_path) if log else None
-            sampler = Sampler(master.instances, [c for r in system.components for c in r.channels],
-                              writer.stream_variables() if writer else None)
+            channels = ([c for r in system.components for c in r.channels] if writer
+                        else LiveMetrics.channels_needed(system))      # without a log, what the metrics read
+            sampler = Sampler(master.instances, channels, writer.stream_variables() if writer else None)
             if writer:
                 sampler.read()
                 expected = expected_log_bytes(writer.point_bytes(master.time_s, sampler), stop, decimation,
