@@ -8,18 +8,17 @@ lengths, unit, description) comes from the model description, so the schema says
 
 from __future__ import annotations
 
+import base64
 from dataclasses import dataclass
 
 import numpy as np
 
 from components.fmi3.importer import FmuInstance, VariableRef
+from components.fmi3.types import TYPES
 
 #: The master's own topic, switched by the channel name "events".
 EVENTS_CHANNEL = "events"
 EVENTS_TOPIC = "/events"
-
-_JSON_TYPES = {"Float64": "number", "Int32": "integer", "Boolean": "boolean"}
-
 
 @dataclass(frozen=True)
 class Field:
@@ -49,14 +48,25 @@ class Channel:
 
 
 def field_schema(field: Field) -> dict:
-    """JSON Schema of one field: its JSON type, nested arrays of its shape, unit and description."""
+    """JSON Schema of one field: its JSON type (an integer type's limits, an Enumeration's items by name, a Binary's
+    base64 encoding), nested arrays of its shape, unit, description and FMI type (`fmiType`, an annotation:
+    readers keep Int64 and UInt64 exact by it)."""
     ref = field.variable
-    schema: dict = {"type": _JSON_TYPES.get(ref.type, "number")}
+    fmi = TYPES[ref.type]
+    schema: dict = {"type": fmi.json_type}
+    if ref.type == "Enumeration" and ref.items:
+        schema["oneOf"] = [{"const": value, "title": name} for name, value in ref.items.items()]
+    elif fmi.kind == "integer":
+        schema["minimum"], schema["maximum"] = fmi.limits
+    if fmi.kind == "binary":
+        schema["contentEncoding"] = "base64"
+        schema["contentMediaType"] = "application/octet-stream"
     for size in reversed(field.shape):
         schema = {"type": "array", "items": schema, "minItems": size, "maxItems": size}
     schema["description"] = (ref.description or ref.name) + (f" ({ref.unit})" if ref.unit else "")
+    schema["fmiType"] = ref.type      # annotation keywords: validators ignore them, readers can use them
     if ref.unit:
-        schema["unit"] = ref.unit     # an annotation keyword: validators ignore it, readers can use it
+        schema["unit"] = ref.unit
     return schema
 
 
@@ -108,7 +118,11 @@ class Sampler:
         message = {}
         for f in channel.fields:
             value = views[f.variable.name]
-            message[f.name] = value.reshape(f.shape) if f.shape else value[0].item()
+            if value.dtype == object:          # String (str) and Binary (bytes, written as base64 text)
+                items = [base64.b64encode(v).decode() if isinstance(v, bytes) else v for v in value]
+                message[f.name] = np.array(items, dtype=object).reshape(f.shape).tolist() if f.shape else items[0]
+            else:
+                message[f.name] = value.reshape(f.shape) if f.shape else value[0].item()
         return message
 
     def views(self, component: str) -> dict[str, np.ndarray]:

@@ -9,6 +9,8 @@ damaged; `LogData.damage` says what was skipped and where. Only the channel grou
 
 from __future__ import annotations
 
+import base64
+import binascii
 import json
 import unicodedata
 from dataclasses import dataclass, field
@@ -19,6 +21,7 @@ import orjson
 from mcap.records import Attachment, Channel, Message, Metadata, Schema
 
 from components.errors import LogError
+from components.fmi3.types import TYPES, FmiType
 from components.hooks import InstanceSignals, Series
 from cosim.channels import EVENTS_TOPIC
 from cosim.mcap_scan import McapScan
@@ -97,14 +100,58 @@ class _Column:
         if kind == "f" and self.kind in "iu":            # an integer field that turns out to hold floats
             self.kind = "f"
             self.array = self.array.astype(np.float64)
+        self._store(row, array)
+
+    def _store(self, row: int, array: np.ndarray) -> None:
         if row == len(self.array):
-            grown = np.empty((2 * row, *self.shape), self.dtype())
+            grown = np.empty((2 * row, *self.shape), self.array.dtype)
             grown[:row] = self.array
             self.array = grown
-        self.array[row] = array
+        self.array[row] = array if self.shape or array.dtype != object else array[()]   # a str, not a 0-d array
 
     def values(self, rows: int) -> np.ndarray:
         return self.array[:rows].copy() if rows < len(self.array) else self.array
+
+
+class _TypedColumn(_Column):
+    """A field whose schema names its FMI type (`fmiType`, our writer's): held in that type's dtype, so Int64 and
+    UInt64 stay exact; String values as str objects, Binary ones decoded from base64 to bytes."""
+
+    def __init__(self, first: object, fmi: FmiType) -> None:
+        self.fmi = fmi
+        self.bad = False
+        first_array = self._convert(first)
+        self.shape = first_array.shape if first_array is not None else ()
+        self.bad = first_array is None
+        self.array = np.empty((FIRST_ROWS, *self.shape), fmi.dtype)
+
+    def _convert(self, value: object) -> np.ndarray | None:
+        """`value` as an array of the field's dtype, or None if it is not of the field's type."""
+        kind = self.fmi.kind
+        try:
+            if kind in ("string", "binary"):
+                array = np.array(value, dtype=object)
+                if not all(isinstance(v, str) for v in array.flat):
+                    return None
+                if kind == "binary":
+                    decoded = [base64.b64decode(v, validate=True) for v in array.flat]
+                    array = np.array(decoded + [None], dtype=object)[:-1].reshape(array.shape)  # bytes stay whole
+                return array
+            array = np.array(value)
+            if kind == "boolean":
+                return array if array.dtype.kind == "b" else None
+            if kind == "integer":                        # exact: a value outside the type is refused, not wrapped
+                return np.array(value, dtype=self.fmi.dtype) if array.dtype.kind in "iu" else None
+            return array.astype(self.fmi.dtype) if array.dtype.kind in "iuf" else None
+        except (ValueError, TypeError, OverflowError, binascii.Error):
+            return None
+
+    def put(self, row: int, value: object) -> None:
+        array = self._convert(value)
+        if array is None or array.shape != self.shape:
+            self.bad = True
+            return
+        self._store(row, array)
 
 
 class SeriesBuilder:
@@ -113,15 +160,19 @@ class SeriesBuilder:
     left out; a field that is not numbers of one shape in every message (a foreign writer's) is left out, named in
     `left_out`."""
 
-    def __init__(self) -> None:
+    def __init__(self, field_types: dict[str, str] | None = None) -> None:
+        """`field_types`: field -> its FMI type, where the channel's schema says (typed columns for those)."""
         self.names: list[str] | None = None
         self.columns: dict[str, _Column] = {}
         self.times: list[float] = []
+        self.field_types = field_types or {}
 
     def add(self, time_s: float, message: dict) -> None:
         if self.names is None:
             self.names = list(message)
-            self.columns = {name: _Column(_array(message[name])) for name in self.names}
+            self.columns = {name: _TypedColumn(message[name], TYPES[self.field_types[name]])
+                            if self.field_types.get(name) in TYPES else _Column(_array(message[name]))
+                            for name in self.names}
         if any(name not in message for name in self.names):
             return
         row = len(self.times)
@@ -165,7 +216,9 @@ def read_log(path: Path | str) -> LogData:
         raise LogError(f"{path}: no such log file" if not path.exists() else f"{path}: not a regular file")
     log = LogData(path)
     schemas: dict[int, str] = {}
+    field_types: dict[int, dict[str, str]] = {}    #: schema id -> field -> FMI type (our schemas say it)
     channels: dict[int, str] = {}
+    channel_types: dict[str, dict[str, str]] = {}
     builders: dict[str, SeriesBuilder] = {}
     unreadable: dict[str, int] = {}
     seen: dict[int, int] = {}                      #: channel id -> messages read
@@ -173,10 +226,13 @@ def read_log(path: Path | str) -> LogData:
     for record in scan.records():
         if isinstance(record, Schema):
             schemas[record.id] = record.name
+            if record.name.startswith("hexapod."):
+                field_types[record.id] = _field_types(record.data)
         elif isinstance(record, Channel):
             schema = schemas.get(record.schema_id, "")
             if record.topic == EVENTS_TOPIC or (schema.startswith("hexapod.") and record.topic.count("/") == 2):
                 channels[record.id] = record.topic
+                channel_types[record.topic] = field_types.get(record.schema_id, {})
         elif isinstance(record, Message) and record.channel_id in channels:
             seen[record.channel_id] = seen.get(record.channel_id, 0) + 1
             topic = channels[record.channel_id]
@@ -186,7 +242,8 @@ def read_log(path: Path | str) -> LogData:
             elif topic == EVENTS_TOPIC:
                 log.events.append({"time_s": record.log_time / 1e9, **message})
             else:
-                builders.setdefault(topic, SeriesBuilder()).add(record.log_time / 1e9, message)
+                builder = builders.get(topic) or builders.setdefault(topic, SeriesBuilder(channel_types.get(topic)))
+                builder.add(record.log_time / 1e9, message)
         elif isinstance(record, Metadata):
             log.metadata[record.name] = dict(record.metadata)
         elif isinstance(record, Attachment):
@@ -204,6 +261,16 @@ def read_log(path: Path | str) -> LogData:
             log.damage.append(f"{topic}: field(s) {', '.join(left_out)} are not numbers of one shape in every "
                               "message; left out")
     return log
+
+
+def _field_types(schema: bytes) -> dict[str, str]:
+    """field -> FMI type from a channel schema's `fmiType` annotations ({} for a schema without them)."""
+    parsed = json_object_message(schema) or {}
+    properties = parsed.get("properties")
+    if not isinstance(properties, dict):
+        return {}
+    return {name: p["fmiType"] for name, p in properties.items()
+            if isinstance(p, dict) and isinstance(p.get("fmiType"), str)}
 
 
 def json_object_message(data: bytes) -> dict | None:

@@ -23,6 +23,7 @@ from fmpy.fmi3 import fmi3Discard
 from components.errors import FmuCallError, HexapodError, InstabilityError, MasterError, ScenarioError
 from components.fmi3.importer import FmuInstance
 from components.fmi3.raw import PreparedCall
+from components.fmi3.types import TYPES
 from cosim.scenario import ALGORITHMS, Connection
 from cosim.system import System
 
@@ -67,7 +68,8 @@ class _Input:
 
     def __init__(self, target: FmuInstance, variable: str) -> None:
         self.target, self.variable = target, variable
-        self.buffer = np.atleast_1d(np.asarray(target.get(variable), dtype=float)).copy()
+        self.is_array = target.ref(variable).is_array
+        self.buffer = np.array(np.atleast_1d(target.get(variable)), dtype=TYPES[target.ref(variable).type].dtype)
         self.feeds: list[tuple[FmuInstance, str, int | None, int | None]] = []
         self._direct: tuple[FmuInstance, PreparedCall, PreparedCall] | None = None
 
@@ -89,7 +91,7 @@ class _Input:
                 self.buffer[:] = value
             else:
                 self.buffer[target_index] = value
-        self.target.set(self.variable, self.buffer if self.buffer.size > 1 else self.buffer[0])
+        self.target.set(self.variable, self.buffer if self.is_array else self.buffer[0])
 
 
 def _start_value_error(system: System, error: FmuCallError) -> ScenarioError:

@@ -16,21 +16,26 @@ from cosim.metrics import FOREIGN_DATA_ERRORS
 MAX_GENERIC_FIELDS = 12
 
 
-def plot_generic(signals: InstanceSignals, out: Path) -> Path | None:
-    """The scalar fields of an unknown FMU's output channel against time."""
+def plot_generic(signals: InstanceSignals, out: Path) -> list[Path]:
+    """The scalar number and Boolean fields of an unknown FMU's output channel against time, MAX_GENERIC_FIELDS
+    to a figure (`<instance>_outputs.png`, then `_outputs_2.png`, ...); String and Binary fields are not drawn."""
     series = signals.groups.get(GENERIC_GROUP)
     if series is None or not len(series):
-        return None
-    scalars = [name for name, values in series.fields.items() if values.ndim == 1][:MAX_GENERIC_FIELDS]
-    if not scalars:
-        return None
-    figure, axes = plt.subplots(len(scalars), 1, figsize=(10, 1.8 * len(scalars) + 1), sharex=True, squeeze=False)
-    for axis, name in zip(axes[:, 0], scalars, strict=True):
-        axis.plot(series.times_s, series[name].astype(float))
-        axis.set(ylabel=name)
-    axes[-1, 0].set(xlabel="t (s)")
-    axes[0, 0].set_title(f"{signals.instance}: outputs")
-    return save(figure, out / f"{signals.instance}_outputs.png")
+        return []
+    scalars = [name for name, values in series.fields.items() if values.ndim == 1 and values.dtype.kind in "biuf"]
+    paths = []
+    for first in range(0, len(scalars), MAX_GENERIC_FIELDS):
+        names = scalars[first:first + MAX_GENERIC_FIELDS]
+        figure, axes = plt.subplots(len(names), 1, figsize=(10, 1.8 * len(names) + 1), sharex=True, squeeze=False)
+        for axis, name in zip(axes[:, 0], names, strict=True):
+            axis.plot(series.times_s, series[name].astype(float))
+            axis.set(ylabel=name)
+        axes[-1, 0].set(xlabel="t (s)")
+        part = first // MAX_GENERIC_FIELDS + 1
+        axes[0, 0].set_title(f"{signals.instance}: outputs" + (f" ({part})" if len(scalars) > MAX_GENERIC_FIELDS
+                                                                 else ""))
+        paths.append(save(figure, out / f"{signals.instance}_outputs{f'_{part}' if part > 1 else ''}.png"))
+    return paths
 
 
 def plot_all(logs: list[LogData], out: Path, warnings: list[str] | None = None) -> list[Path]:
@@ -49,7 +54,7 @@ def plot_all(logs: list[LogData], out: Path, warnings: list[str] | None = None) 
             if kind in COMPONENTS and component(kind).plots is not None:
                 by_kind.setdefault(kind, []).append(signals)
             elif log is logs[0]:
-                paths.append(plot_generic(signals, out))
+                paths += plot_generic(signals, out)
     for kind, runs in by_kind.items():
         try:
             paths += component(kind).plots(runs, out)

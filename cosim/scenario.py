@@ -26,7 +26,8 @@ from components.hooks import StartValue
 Algorithm = Literal["jacobi", "gauss-seidel"]
 ALGORITHMS: tuple[str, ...] = ("jacobi", "gauss-seidel")
 COMPRESSIONS: tuple[str, ...] = ("lz4", "zstd", "none")
-Value = StartValue
+#: a start value in a scenario: a number, bool or string, or a list of one kind of them
+Value = float | int | bool | str | list[float] | list[int] | list[bool] | list[str]
 _MISSING = object()
 
 #: Upper bound on the communication steps of one run. A step of the hexapod costs about 0.1 ms of
@@ -270,27 +271,34 @@ def parse_endpoint(text: str, table: TomlTable, key: str) -> Endpoint:
 
 
 def _values(table: TomlTable) -> dict[str, Value]:
+    """Start values: numbers, booleans or strings (a String, an Enumeration's item name, a Binary's hexadecimal
+    digits), or a non-empty array of one of these kinds; resolve checks each against its variable's type."""
     values = {}
     for name in list(table.data):
-        value = table.take(name, (float, int, bool, list))
+        value = table.take(name, (float, int, bool, str, list))
         if isinstance(value, list):
             if not value:
                 raise table.error(name, "an array must not be empty")
-            if not all(_is_kind(v, (float, int, bool)) for v in value):
-                raise table.error(name, "an array must hold numbers or booleans only")
-            if len({isinstance(v, bool) for v in value}) > 1:
-                raise table.error(name, "an array must hold numbers only or booleans only, not both")
-            value = [v if isinstance(v, bool) else _number(v, table, name) for v in value]
-        elif not isinstance(value, bool):
+            if not all(_is_kind(v, (float, int, bool, str)) for v in value):
+                raise table.error(name, "an array must hold numbers, booleans or strings only")
+            if len({_value_kind(v) for v in value}) > 1:
+                raise table.error(name, "an array must hold one kind of value: numbers, booleans or strings")
+            value = [_number(v, table, name) if _value_kind(v) == "number" else v for v in value]
+        elif _value_kind(value) == "number":
             value = _number(value, table, name)
         values[name] = value
     return values
 
 
+def _value_kind(value: object) -> str:
+    return "boolean" if isinstance(value, bool) else "string" if isinstance(value, str) else "number"
+
+
 def _number(value: int | float, table: TomlTable, name: str) -> int | float:
-    """Integers stay integers (they may set an Int32); a float is checked for being finite."""
-    if isinstance(value, int) and abs(value) >= 2**63:
-        raise table.error(name, f"{_short(value)} is too large")
+    """Integers stay integers, exact (they may set any integer type, UInt64 too); a float is checked for being
+    finite."""
+    if isinstance(value, int) and not -(2**63) <= value < 2**64:
+        raise table.error(name, f"{_short(value)} does not fit a 64-bit integer")
     if isinstance(value, float) and not math.isfinite(value):
         raise table.error(name, f"must be finite, got {value}")
     return value

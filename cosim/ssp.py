@@ -26,7 +26,17 @@ SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 PARAMETER_SET = "scenario"
-_SSC_TYPES = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean"}
+#: FMI 3.0 type -> the SSP 1.0 connector and parameter type that holds it (SSP 1.0's Integer is 32-bit)
+_SSC_TYPES = {"Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int16": "Integer", "Int8": "Integer",
+              "UInt16": "Integer", "UInt8": "Integer", "Boolean": "Boolean", "String": "String"}
+
+
+def _ssc_type(component: str, info: object) -> str:
+    """The SSP 1.0 type of a variable; HexapodError naming it if SSP 1.0 has none that holds its values."""
+    if info.type not in _SSC_TYPES:
+        raise HexapodError(f"export-ssp: {component}.{info.name} is {info.type}, which no SSP 1.0 connector or "
+                           "parameter type holds (Real, 32-bit Integer, Boolean, String)")
+    return _SSC_TYPES[info.type]
 
 
 def scalar_fmu(component: ResolvedComponent) -> Path:
@@ -54,22 +64,24 @@ def _elements(connection: Connection, system: System) -> list[tuple[str, str]]:
     return [(scalar(source, source.index or 0), scalar(target, target.index or 0))]
 
 
-def _scalar_values(component: ResolvedComponent) -> list[tuple[str, str, object]]:
-    """(scalar name, FMI type, value) for every start value of the component."""
+def _scalar_values(component: ResolvedComponent) -> list[tuple[str, object, object]]:
+    """(scalar name, its VariableRef, value) for every start value of the component."""
     values = []
     for name, value in component.start_values.items():
         info = component.variables[name]
         if isinstance(value, list):
-            values += [(f"{name}[{i}]", info.type, v) for i, v in enumerate(value)]
+            values += [(f"{name}[{i}]", info, v) for i, v in enumerate(value)]
         else:
-            values.append((name, info.type, value))
+            values.append((name, info, value))
     return values
 
 
-def _format(value: object, type_name: str) -> str:
-    if type_name == "Boolean":
+def _format(value: object, ssc_type: str) -> str:
+    if ssc_type == "Boolean":
         return "true" if value else "false"
-    return str(int(value)) if type_name == "Int32" else repr(float(value))
+    if ssc_type == "String":
+        return str(value)
+    return str(int(value)) if ssc_type == "Integer" else repr(float(value))
 
 
 def ssd_xml(system: System) -> str:
@@ -97,14 +109,16 @@ def ssd_xml(system: System) -> str:
         for name, kind, variable in sorted(used):
             info = component.variables[variable]
             connector = ET.SubElement(connectors, f"{{{SSD}}}Connector", {"name": name, "kind": kind})
-            ET.SubElement(connector, f"{{{SSC}}}{_SSC_TYPES[info.type]}", {"unit": info.unit} if info.unit else {})
+            ET.SubElement(connector, f"{{{SSC}}}{_ssc_type(component.name, info)}",
+                          {"unit": info.unit} if info.unit else {})
         bindings = ET.SubElement(element, f"{{{SSD}}}ParameterBindings")
         values = ET.SubElement(ET.SubElement(bindings, f"{{{SSD}}}ParameterBinding"), f"{{{SSD}}}ParameterValues")
         parameter_set = ET.SubElement(values, f"{{{SSV}}}ParameterSet", {"version": "1.0", "name": PARAMETER_SET})
         parameters = ET.SubElement(parameter_set, f"{{{SSV}}}Parameters")
-        for name, type_name, value in _scalar_values(component):
+        for name, info, value in _scalar_values(component):
+            ssc_type = _ssc_type(component.name, info)
             parameter = ET.SubElement(parameters, f"{{{SSV}}}Parameter", {"name": name})
-            ET.SubElement(parameter, f"{{{SSV}}}{_SSC_TYPES[type_name]}", {"value": _format(value, type_name)})
+            ET.SubElement(parameter, f"{{{SSV}}}{ssc_type}", {"value": _format(value, ssc_type)})
     connections = ET.SubElement(ssd_system, f"{{{SSD}}}Connections")
     for i, connection in enumerate(system.connections):
         for source_name, target_name in pairs[i]:

@@ -9,18 +9,16 @@ inputs that nothing drives and no value sets are returned as warnings.
 from __future__ import annotations
 
 import difflib
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from components.errors import ImporterError, PresetError, ScenarioError
 from components.fmi3.importer import VariableRef, check_importable, read_description, variable_refs
+from components.fmi3.types import TYPES, UNSUPPORTED_TYPES
+from components.fmi3.values import check_range, convert
 from components.registry import COMPONENTS, GENERIC_GROUP, Component, component, component_for_identifier
 from cosim.channels import EVENTS_CHANNEL, Channel, make_channels
 from cosim.scenario import ComponentConfig, Connection, Endpoint, Scenario, Value
-
-INT32_RANGE = (-(2**31), 2**31 - 1)
-
 
 @dataclass(frozen=True)
 class ResolvedComponent:
@@ -89,28 +87,21 @@ def _article(word: str) -> str:
 
 
 def _check_value(value: Value, info: VariableRef) -> str | None:
-    """Why `value` does not fit `info`, or None."""
+    """Why `value` (from TOML: a number, bool, string or a list of them) does not fit `info`, or None. A TOML
+    integer sets any integer type or a Float; a string sets a String, an Enumeration (by item name) or a Binary
+    (hexadecimal digits)."""
     values = value if isinstance(value, list) else [value]
     if len(values) != info.count:
         return f"{info.name} holds {info.count} value(s), got {len(values)}"
-    if info.type not in ("Float64", "Int32", "Boolean"):
-        return f"{info.name} is of type {info.type}, which scenarios cannot set"
-    for v in values:
-        if info.type == "Boolean" and not isinstance(v, bool):
-            return f"{info.name} is Boolean, got {v!r}"
-        if info.type != "Boolean" and isinstance(v, bool):
-            return f"{info.name} is {info.type}, got {v!r}"
-        if isinstance(v, float) and not math.isfinite(v):
-            return f"{info.name} must be finite, got {v}"
-        if info.type == "Int32" and not float(v).is_integer():
-            return f"{info.name} is an integer, got {v!r}"
-        if info.type == "Int32" and not INT32_RANGE[0] <= v <= INT32_RANGE[1]:
-            return f"{info.name} = {v} does not fit a 32-bit integer"
-        if info.type != "Boolean":
-            if info.min is not None and v < info.min:
-                return f"{info.name} = {v} is below its minimum {info.min:g}"
-            if info.max is not None and v > info.max:
-                return f"{info.name} = {v} is above its maximum {info.max:g}"
+    if info.type not in TYPES:
+        return (f"{info.name} is of type {info.type}, which scenarios cannot set "
+                f"({UNSUPPORTED_TYPES.get(info.type, 'not an FMI 3.0 type')})")
+    for i, v in enumerate(values):
+        label = info.name + (f"[{i}]" if info.is_array else "")
+        try:
+            check_range(convert(TYPES[info.type], v, label, info.items), label, (info.min, info.max), info.items)
+        except ValueError as error:
+            return str(error)
     return None
 
 
@@ -157,7 +148,8 @@ def _start_values(config: ComponentConfig, variables: dict[str, VariableRef], sc
             if name not in variables:
                 raise ScenarioError(path, key, _unknown(config.name, name, variables))
             info = variables[name]
-            if info.causality != causality:
+            if info.causality != causality and not (causality == "parameter"
+                                                    and info.causality == "structuralParameter"):
                 hint = f"; put it under {info.causality}s" if info.causality in ("parameter", "input") else ""
                 raise ScenarioError(path, key, f"{config.name}.{name} is {_article(info.causality)} "
                                                f"{info.causality}, not {_article(causality)} {causality}{hint}")
@@ -188,9 +180,11 @@ def _check_connection(index: int, connection: Connection, components: dict[str, 
         if found.causality != wanted:
             raise ScenarioError(path, f"{key}.{side}", f"{endpoint} is {_article(found.causality)} {found.causality}; "
                                                         f"a connection {verb} an {wanted}")
-    if source.type != target.type:
-        raise ScenarioError(path, key, f"type mismatch: {connection.source} is {source.type}, "
-                                       f"{connection.target} is {target.type}")
+    if source.type != target.type or source.items != target.items:
+        what = (f"{source.type}, {connection.target} is {target.type}" if source.type != target.type else
+                f"an enumeration of {source.items}, {connection.target} of {target.items}")
+        raise ScenarioError(path, key, f"type mismatch: {connection.source} is {what} (a connection joins "
+                                       "variables of one type; FMI converts none)")
     if source.unit != target.unit:
         raise ScenarioError(path, key, f"unit mismatch: {connection.source} is in {source.unit or 'no unit'}, "
                                        f"{connection.target} in {target.unit or 'no unit'}")
@@ -218,9 +212,25 @@ def _channel_groups(entry: Component | None, variables: dict[str, VariableRef]) 
     """The entry's channel groups, or every output on GENERIC_GROUP for an FMU the registry does not know."""
     if entry is not None:
         return dict(entry.channels)
-    outputs = tuple((v.name, v.name) for v in variables.values()
-                    if v.causality == "output" and v.type in ("Float64", "Int32", "Boolean"))
+    outputs = tuple((v.name, v.name) for v in variables.values() if v.causality == "output" and v.type in TYPES)
     return {GENERIC_GROUP: outputs} if outputs else {}
+
+
+def _sized_variables(description: object, config: ComponentConfig, path: str, key: str) -> dict[str, VariableRef]:
+    """The FMU's variables, arrays sized by the structural parameters the scenario sets (else their starts)."""
+    try:
+        declared = variable_refs(description)
+        structural = {}
+        for name, value in config.parameters.items():
+            info = declared.get(name)
+            if info is not None and info.causality == "structuralParameter":
+                message = _check_value(value, info)
+                if message:
+                    raise ScenarioError(path, f"{key}.parameters.{name}", message)
+                structural[name] = int(value)
+        return variable_refs(description, structural) if structural else declared
+    except ImporterError as error:
+        raise ScenarioError(path, f"{key}.fmu", str(error)) from None
 
 
 def _resolve_component(config: ComponentConfig, scenario: Scenario, warnings: list[str]) -> ResolvedComponent:
@@ -236,7 +246,11 @@ def _resolve_component(config: ComponentConfig, scenario: Scenario, warnings: li
     if not config.validate:
         warnings.append(f"{path}: {key}: validate = false: {fmu_path.name} is used without checking its model "
                         "description against the FMI 3.0 schema")
-    variables = variable_refs(description)
+    variables = _sized_variables(description, config, path, key)
+    for info in variables.values():
+        if info.causality == "output" and info.type not in TYPES:
+            reason = UNSUPPORTED_TYPES.get(info.type, "not an FMI 3.0 type")
+            warnings.append(f"{path}: {key}: output {info.name} ({info.type}) is not logged: {reason}")
     identifier = description.coSimulation.modelIdentifier
     entry = component(config.fmu) if config.fmu in COMPONENTS else component_for_identifier(identifier)
     channels = make_channels(config.name, _channel_groups(entry, variables), variables)

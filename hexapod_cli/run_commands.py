@@ -24,10 +24,14 @@ from hexapod_cli.output import (
 
 
 def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[argparse.Namespace], int]]:
-    run = commands.add_parser("run", help="run a scenario file (progress, summary table, MCAP log)",
-                              description="Run a scenario: co-simulate its FMUs, log to MCAP, print a summary.")
-    run.add_argument("scenario", type=Path, help="scenario file (scenarios/*.toml)")
+    run = commands.add_parser("run", help="run a scenario file or a bare FMU (progress, summary table, MCAP log)",
+                              description="Run a scenario: co-simulate its FMUs, log to MCAP, print a summary. "
+                                          "A bare FMU (MODEL.fmu) runs alone with its default experiment, as "
+                                          "`fmpy simulate` runs it, every output logged.")
+    run.add_argument("scenario", type=Path, help="scenario file (scenarios/*.toml) or an FMI 3.0 FMU (MODEL.fmu)")
     run.add_argument("--stop-time", type=float, metavar="S", help="stop here instead of the scenario's stop time")
+    run.add_argument("--step", type=float, metavar="H", help="communication step instead of the scenario's or "
+                                                             "the FMU's default")
     run.add_argument("--out", type=Path, metavar="LOG", help="log file (default logs/<scenario>-<time>.mcap)")
     run.add_argument("--json", type=Path, metavar="SUMMARY", help="also write the summary as JSON")
     run.add_argument("--force", action="store_true", help="overwrite an existing --json file")
@@ -55,12 +59,11 @@ def command_run(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from cosim.run import MAX_LOG_BYTES, Interrupted, run_scenario, run_summary, stop_on_grid
-    from cosim.system import load_system
 
     if args.json:
         writable(args.json, "the JSON summary", args.force)         # before the run, not after it
     with console.status(escape(f"loading {args.scenario} (building FMUs if needed) ...")):
-        system = load_system(args.scenario)
+        system = _system_to_run(args.scenario, args.step)
     check_learning_section(system)
     for warning in system.warnings:
         print_warning(warning)
@@ -86,6 +89,19 @@ def command_run(args: argparse.Namespace) -> int:
     if args.json:
         write_json(args.json, run_summary(system, result), overwrite=args.force)
     return 0
+
+
+def _system_to_run(path: Path, step_s: float | None):  # noqa: ANN202 - a cosim.system.System
+    """The system of a scenario file, or of a bare FMU (`MODEL.fmu`) with its default experiment; `step_s`
+    overrides the communication step."""
+    from cosim.bare_fmu import scenario_for_fmu
+    from cosim.scenario import load_scenario, scenario_variant
+    from cosim.system import resolve
+
+    if path.suffix.lower() == ".fmu":
+        return resolve(scenario_for_fmu(path, step_s))
+    scenario = load_scenario(path)
+    return resolve(scenario_variant(scenario, {"experiment.step": step_s}) if step_s is not None else scenario)
 
 
 #: From this expected size on, `hexapod run` says how large its log will be before it starts.

@@ -13,6 +13,7 @@ import shutil
 import tempfile
 import zipfile
 from ctypes import byref
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree
@@ -21,11 +22,13 @@ import fmpy
 import numpy as np
 from fmpy import extract
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3FMUState, fmi3ValueReference
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64, fmi3FMUState
 from fmpy.model_description import ModelDescription
 
 from components.errors import FmuCallError, HexapodError, ImporterError, UnknownVariableError
-from components.fmi3.raw import VALUE_TYPES, PreparedCall, RawFunctions, library_path
+from components.fmi3.raw import PreparedCall, RawFunctions, library_path
+from components.fmi3.types import TYPES, UNSUPPORTED_TYPES
+from components.fmi3.values import FLOAT32_MAX, ValueBlock, convert
 
 #: The FMI versions this importer instantiates.
 SUPPORTED_FMI_VERSION = "3.0"
@@ -37,19 +40,23 @@ MAX_FMU_FILES = 10_000
 
 @dataclass(frozen=True)
 class VariableRef:
-    """One variable as the model description declares it."""
+    """One variable as the model description declares it (its shape with the structural parameters' values)."""
 
     name: str
     value_reference: int
-    type: str                   #: Float64, Int32, Boolean, ...
+    type: str                   #: Float64, Int32, Boolean, ... (components/fmi3/types.py)
     causality: str
     variability: str
     shape: tuple[int, ...]      #: () for a scalar, (n,) or (n, m) for arrays (FMI 3.0 <Dimension>s)
     unit: str | None
     start: str | None
     description: str | None = None
-    min: float | None = None
-    max: float | None = None
+    min: float | int | None = None      #: an int for the integer types (exact at 64 bits)
+    max: float | int | None = None
+    #: an Enumeration's items, name -> value
+    items: dict[str, int] | None = None
+    #: the structural parameters sizing it (one per <Dimension valueReference>), by name
+    dimension_parameters: tuple[str, ...] = ()
 
     @property
     def count(self) -> int:
@@ -66,9 +73,12 @@ def read_description(fmu_path: Path | str, validate: bool = True) -> ModelDescri
 
     Raises ImporterError (with fmpy's message) for a file that is not a readable FMU."""
     try:
-        return fmpy.read_model_description(str(fmu_path), validate=validate)
+        description = fmpy.read_model_description(str(fmu_path), validate=validate)
     except Exception as error:  # noqa: BLE001 - fmpy raises bare Exceptions, lxml and zipfile errors
         failure = error
+    else:
+        _add_unsigned_bounds(fmu_path, description)
+        return description
     version = fmi_version(fmu_path)   # an FMU of another FMI version: say that, not what the schema says
     if version is not None and version != SUPPORTED_FMI_VERSION:
         raise ImporterError(f"{fmu_path}: an FMI {version} FMU; this importer runs FMI {SUPPORTED_FMI_VERSION} "
@@ -77,30 +87,66 @@ def read_description(fmu_path: Path | str, validate: bool = True) -> ModelDescri
     raise ImporterError(f"{fmu_path}: {reason}: {' '.join(str(failure).split())}")
 
 
+def _add_unsigned_bounds(fmu_path: Path | str, description: ModelDescription) -> None:
+    """The min and max of UInt8 ... UInt64 variables, which fmpy 0.3 does not read (it reads them for the types
+    whose names start with Float or Int), from the model description's own attributes."""
+    unsigned = [v for v in description.modelVariables if v.type.startswith("UInt") and v.min is None and v.max is None]
+    if not unsigned:
+        return
+    attributes = {}
+    with _description_stream(Path(fmu_path)) as stream:
+        for _, element in ElementTree.iterparse(stream):
+            if element.tag.startswith("UInt") and element.get("name") is not None:
+                attributes[element.get("name")] = (element.get("min"), element.get("max"))
+    for variable in unsigned:
+        variable.min, variable.max = attributes.get(variable.name, (None, None))
+
+
+def _description_stream(path: Path):  # noqa: ANN202 - a binary file object
+    return (path / "modelDescription.xml").open("rb") if path.is_dir() else zipfile.ZipFile(path).open(
+        "modelDescription.xml")
+
+
 def fmi_version(fmu_path: Path | str) -> str | None:
     """The fmiVersion attribute of an FMU's modelDescription.xml, or None if it cannot be read."""
     try:
-        path = Path(fmu_path)
-        if path.is_dir():
-            stream = (path / "modelDescription.xml").open("rb")
-        else:
-            stream = zipfile.ZipFile(path).open("modelDescription.xml")
-        with stream:
+        with _description_stream(Path(fmu_path)) as stream:
             _, root = next(ElementTree.iterparse(stream, events=("start",)))
         return root.get("fmiVersion")
     except (OSError, KeyError, zipfile.BadZipFile, ElementTree.ParseError, StopIteration):
         return None
 
 
-def variable_refs(description: ModelDescription) -> dict[str, VariableRef]:
-    """name -> VariableRef for every variable of a model description."""
+def variable_refs(description: ModelDescription,
+                  structural: Mapping[str, int] | None = None) -> dict[str, VariableRef]:
+    """name -> VariableRef for every variable of a model description; array sizes from the structural parameters'
+    `structural` values (name -> value), else their start values. ImporterError for a dimension without either."""
+    by_vr = {v.valueReference: v for v in description.modelVariables}
     refs = {}
     for v in description.modelVariables:
-        shape = tuple(int(d.start) for d in v.dimensions or [])
-        refs[v.name] = VariableRef(v.name, v.valueReference, v.type, v.causality, v.variability, shape,
-                                   v.unit if v.type == "Float64" else None, v.start, v.description,
-                                   float(v.min) if v.min is not None else None,
-                                   float(v.max) if v.max is not None else None)
+        shape, parameters = [], []
+        for d in v.dimensions or []:
+            if d.start is not None:
+                shape.append(int(d.start))
+                continue
+            source = d.variable or by_vr.get(d.valueReference)
+            if source is None:
+                raise ImporterError(f"{v.name}: its <Dimension valueReference=\"{d.valueReference}\"> names no "
+                                    "variable")
+            value = (structural or {}).get(source.name, source.start)
+            if value is None:
+                raise ImporterError(f"{v.name}: its size is the structural parameter {source.name}, which has no "
+                                    "start value; set it under parameters")
+            shape.append(int(value))
+            parameters.append(source.name)
+        integer = v.type in TYPES and TYPES[v.type].kind == "integer"
+        bound = int if integer else float
+        items = ({item.name: int(item.value) for item in v.declaredType.items}
+                 if v.type == "Enumeration" and v.declaredType is not None else None)
+        refs[v.name] = VariableRef(v.name, v.valueReference, v.type, v.causality, v.variability, tuple(shape),
+                                   v.unit if v.type in ("Float64", "Float32") else None, v.start, v.description,
+                                   bound(v.min) if v.min is not None else None,
+                                   bound(v.max) if v.max is not None else None, items, tuple(parameters))
     return refs
 
 
@@ -126,6 +172,13 @@ def check_archive(fmu_path: Path) -> None:
         raise ImporterError(f"{fmu_path}: unpacks to {unpacked / 2**20:.0f} MiB in {len(entries)} files; an FMU may "
                             f"unpack to at most {MAX_FMU_UNPACKED_BYTES // 2**20} MiB in {MAX_FMU_FILES} files (it "
                             "is unpacked once per instance and per worker)")
+
+
+def check_exchangeable(ref: VariableRef, instance: str) -> None:
+    """ImporterError naming the instance, the variable and the feature unless its type can be got and set."""
+    if ref.type not in TYPES:
+        reason = UNSUPPORTED_TYPES.get(ref.type, "FMI 3.0 has no such type")
+        raise ImporterError(f"{instance}.{ref.name}: {ref.type} variables are not supported ({reason})")
 
 
 class FmuInstance:
@@ -164,7 +217,8 @@ class FmuInstance:
             self._release()
             raise
         self.time_s = 0.0
-        self._buffers: dict[str, _Buffer] = {}
+        self._blocks: dict[str, ValueBlock] = {}
+        self._structural: dict[str, object] = {}
         self._snapshot = fmi3FMUState()
         self._snapshot_time_s = 0.0
         self._take_snapshot = self._raw.get_state_call(self._snapshot)
@@ -210,18 +264,44 @@ class FmuInstance:
 
     # ------------------------------------------------------------------ life cycle
 
+    @property
+    def raw(self) -> RawFunctions:
+        """The raw calls of this instance (for readers that prepare their own)."""
+        return self._raw
+
     def initialize(self, start_time_s: float = 0.0, parameters: dict[str, object] | None = None) -> None:
-        """Enter initialization, set `parameters` (name -> value), exit initialization."""
+        """Set the structural parameters among `parameters` (name -> value) in configuration mode, then enter
+        initialization, set the others, exit initialization."""
+        parameters = parameters or {}
+        structural = {n: v for n, v in parameters.items() if self.ref(n).causality == "structuralParameter"}
+        if structural:
+            self.configure(structural)
         self._call("fmi3EnterInitializationMode",
                    lambda: self._slave.enterInitializationMode(startTime=start_time_s))
         self.time_s = start_time_s
-        for name, value in (parameters or {}).items():
-            try:
-                self.set(name, value)
-            except FmuCallError as error:
-                error.variable = name
-                raise
+        for name, value in parameters.items():
+            if name not in structural:
+                self._set_naming(name, value)
         self._call("fmi3ExitInitializationMode", self._slave.exitInitializationMode)
+
+    def configure(self, structural: Mapping[str, object]) -> None:
+        """Set structural parameters (name -> value) in FMI 3.0's configuration mode, entered from the
+        instantiated state; the arrays they size take their new shapes here."""
+        self._call("fmi3EnterConfigurationMode", self._slave.enterConfigurationMode)
+        for name, value in structural.items():
+            self._set_naming(name, value)
+        self._call("fmi3ExitConfigurationMode", self._slave.exitConfigurationMode)
+        values = {name: self.get(name) for name in structural}
+        self.refs = variable_refs(self.description, {**self._structural, **values})
+        self._structural.update(values)
+        self._blocks.clear()
+
+    def _set_naming(self, name: str, value: object) -> None:
+        try:
+            self.set(name, value)
+        except FmuCallError as error:
+            error.variable = name
+            raise
 
     def do_step_to(self, time_s: float, no_set_state_prior: bool = True) -> None:
         """Advance to exactly time_s (the caller computes it as t0 + n h).
@@ -271,73 +351,93 @@ class FmuInstance:
 
     # ------------------------------------------------------------------ values
 
-    def _buffer(self, name: str) -> _Buffer:
-        """ctypes value-reference and value arrays for one variable and its prepared get and set, made once."""
-        if name not in self._buffers:
+    def _block(self, name: str) -> ValueBlock:
+        """One variable's buffers and its prepared get and set, made once."""
+        if name not in self._blocks:
             ref = self.ref(name)
-            if ref.type not in VALUE_TYPES:
-                raise ImporterError(f"{self.name}.{name}: variables of type {ref.type} are not supported")
-            vrs = (fmi3ValueReference * 1)(ref.value_reference)
-            values = (VALUE_TYPES[ref.type] * ref.count)()
-            self._buffers[name] = _Buffer(vrs, values, ref.type, self._raw.values_call("Get", ref.type, vrs, values),
-                                          self._raw.values_call("Set", ref.type, vrs, values))
-        return self._buffers[name]
+            check_exchangeable(ref, self.name)
+            self._blocks[name] = ValueBlock(self._raw, ref.type, (ref.value_reference,), ref.count)
+        return self._blocks[name]
 
-    def get(self, name: str) -> np.ndarray | float | int | bool:
-        """Value of one variable: a scalar, or a flat numpy array for an array variable."""
+    def get(self, name: str) -> np.ndarray | float | int | bool | str | bytes:
+        """Value of one variable: a scalar (float, int, bool, str or bytes), or a flat numpy array for an array
+        variable (of objects for String and Binary)."""
         ref = self.ref(name)
-        array = np.ctypeslib.as_array(self.get_buffer(name)).copy()
-        if ref.type == "Boolean":
-            array = array.astype(bool)
-        return array if ref.is_array else array[0].item()
+        block = self._block(name)
+        self.call(block.get)
+        values = block.values().copy()
+        if ref.is_array:
+            return values
+        return values[0] if values.dtype == object else values[0].item()
+
+    def convert(self, name: str, value: object) -> list[object] | np.ndarray:
+        """`value` (a scalar or an array-like of the variable's size) as the flat values of `name`; HexapodError
+        saying why its type cannot hold them (its min and max are the FMU's to check, FMI 3.0)."""
+        ref = self.ref(name)
+        check_exchangeable(ref, self.name)
+        fmi = TYPES[ref.type]
+        if fmi.kind == "float" and isinstance(value, np.ndarray) and value.dtype.kind in "iuf":   # no per-element work
+            flat = value.astype(np.float64).ravel()
+            if flat.size != ref.count:
+                raise HexapodError(f"{self.name}.{name} holds {ref.count} values, got {flat.size}")
+            if fmi.name == "Float32" and np.any(np.isfinite(flat) & (np.abs(flat) > FLOAT32_MAX)):
+                raise HexapodError(f"{self.name}.{name}: a value does not fit Float32")
+            return flat
+        flat = list(value.ravel()) if isinstance(value, np.ndarray) else (
+            list(value) if isinstance(value, list | tuple) else [value])
+        if len(flat) != ref.count:
+            raise HexapodError(f"{self.name}.{name} holds {ref.count} values, got {len(flat)}")
+        try:
+            return [convert(fmi, v, f"{self.name}.{name}" + (f"[{i}]" if ref.is_array else ""), ref.items)
+                    for i, v in enumerate(flat)]
+        except ValueError as error:
+            raise HexapodError(str(error)) from None
 
     def set(self, name: str, value: object) -> None:
-        """Set one variable from a scalar or an array-like of its size."""
-        ref = self.ref(name)
-        flat = np.atleast_1d(np.asarray(value)).ravel()
-        if flat.size != ref.count:
-            raise HexapodError(f"{self.name}.{name} holds {ref.count} values, got {flat.size}")
-        buffer = self._buffer(name)
-        if buffer.type_name == "Float64":
-            np.ctypeslib.as_array(buffer.values)[:] = flat
+        """Set one variable from a scalar or an array-like of its size (checked against what its type holds)."""
+        block = self._blocks.get(name) or self._block(name)
+        if block.count == 1 and type(value) is float and block.type.name == "Float64":    # the common case, fast
+            block.buffer[0] = value
         else:
-            for i, item in enumerate(flat):
-                buffer.values[i] = bool(item) if buffer.type_name == "Boolean" else int(item)
-        self.call(buffer.set)
+            block.put(self.convert(name, value))
+        self.call(block.set)
 
     def get_buffer(self, name: str) -> ctypes.Array:
-        """Read one variable into its ctypes buffer and return that buffer (no copy; reused next call)."""
-        buffer = self._buffer(name)
-        self.call(buffer.get)
-        return buffer.values
+        """Read one numeric or Boolean variable into its ctypes buffer and return that buffer (no copy; reused
+        next call)."""
+        block = self._block(name)
+        self.call(block.get)
+        return block.buffer
 
-    def getter(self, name: str) -> tuple[PreparedCall, ctypes.Array]:
-        """A prepared get of variable `name` into its reused ctypes buffer, and that buffer (`call` it)."""
-        buffer = self._buffer(name)
-        return buffer.get, buffer.values
+    def getter(self, name: str) -> tuple[PreparedCall, ValueBlock]:
+        """A prepared get of variable `name` into its reused buffers, and those buffers (`call` it)."""
+        block = self._block(name)
+        return block.get, block
 
-    def set_buffer(self, name: str, values: ctypes.Array) -> None:
-        """Set one variable from a ctypes buffer of its type and size (e.g. another FMU's get_buffer)."""
-        self.call(self.setter(name, values))
-
-    def setter(self, name: str, values: ctypes.Array) -> PreparedCall:
-        """A prepared set of variable `name` from `values`, a ctypes array of its type and size read at each call
-        (another FMU's get_buffer, for a connection): `call(setter)` sets it without converting anything."""
-        buffer = self._buffer(name)
-        if values is buffer.values:
-            return buffer.set
-        if len(values) != len(buffer.values) or values._type_ is not buffer.values._type_:
-            raise HexapodError(f"{self.name}.{name} holds {len(buffer.values)} {buffer.type_name} values, got a "
-                               f"buffer of {len(values)} {values._type_.__name__}")
-        return self._raw.values_call("Set", buffer.type_name, buffer.vrs, values)
+    def setter(self, name: str, values: ValueBlock | ctypes.Array) -> PreparedCall:
+        """A prepared set of variable `name` from `values` read at each call: another FMU's getter block (a
+        connection, of the same type and size), or a ctypes array of a numeric type. `call(setter)` sets it
+        without converting anything."""
+        block = self._block(name)
+        source = values if isinstance(values, ValueBlock) else None
+        buffer = source.buffer if source else values
+        if buffer is block.buffer:
+            return block.set
+        type_name = source.type.name if source else None
+        if (source and (source.type.function != block.type.function or source.count != block.count)) or (
+                not source and (len(buffer) != block.count or buffer._type_ is not block.type.ctype)):
+            got = f"{source.count} {type_name}" if source else f"{len(buffer)} {buffer._type_.__name__}"
+            raise HexapodError(f"{self.name}.{name} holds {block.count} {block.type.name} values, got a buffer of "
+                               f"{got}")
+        if block.type.kind == "string":
+            return self._raw.string_call("Set", block.vrs, buffer)
+        if block.type.kind == "binary":
+            return self._raw.binary_call("Set", block.vrs, source.sizes, buffer)
+        return self._raw.values_call("Set", block.type.name, block.vrs, buffer)
 
     def reader(self, names: list[str]) -> VariableReader:
         """A reader of all `names` with one get call per variable type (fast, for logging and recording)."""
         return VariableReader(self, names)
-
-    def batch_getter(self, type_name: str, vrs: ctypes.Array, values: ctypes.Array) -> PreparedCall:
-        """One prepared fmi3Get<type> of several variables into a caller-owned buffer (VariableReader's)."""
-        return self._raw.values_call("Get", type_name, vrs, values)
 
     # ------------------------------------------------------------------ FMU state
 
@@ -370,52 +470,44 @@ class FmuInstance:
         self.time_s = self._snapshot_time_s
 
 
-@dataclass(frozen=True)
-class _Buffer:
-    """One variable's ctypes arrays and its prepared get (into `values`) and set (from `values`)."""
-
-    vrs: ctypes.Array
-    values: ctypes.Array
-    type_name: str
-    get: PreparedCall
-    set: PreparedCall
-
-
 class VariableReader:
     """Reads a fixed set of variables of one FMU with one get call per type into reused buffers.
 
-    After `read()`, `views[name]` is a flat numpy view of that variable's values and `blocks` the
-    per-type flat buffers (views point into them; both are overwritten by the next read)."""
+    After `read()`, `views[name]` is a flat numpy view of that variable's values and `blocks` the per-type flat
+    arrays (views point into them; both are overwritten by the next read): of the type's dtype for numbers and
+    Booleans, of str or bytes objects for String and Binary."""
 
     def __init__(self, instance: FmuInstance, names: list[str]) -> None:
         self.instance = instance
         self.names = list(names)
         groups: dict[str, list[str]] = {}
         for name in self.names:
-            groups.setdefault(instance.ref(name).type, []).append(name)
+            ref = instance.ref(name)
+            check_exchangeable(ref, instance.name)
+            groups.setdefault(TYPES[ref.type].function, []).append(name)   # Enumeration shares Int64's call
         self._calls: list[PreparedCall] = []
+        self._decoded: list[ValueBlock] = []
         self.blocks: list[np.ndarray] = []
         self.views: dict[str, np.ndarray] = {}
         #: name -> (block index, start, stop)
         self.layout: dict[str, tuple[int, int, int]] = {}
-        for block, (type_name, members) in enumerate(groups.items()):
-            if type_name not in VALUE_TYPES:
-                raise ImporterError(f"{instance.name}: variables of type {type_name} are not supported "
-                                    f"({', '.join(members)})")
+        for index, members in enumerate(groups.values()):
             refs = [instance.ref(n) for n in members]
-            vrs = (fmi3ValueReference * len(refs))(*[r.value_reference for r in refs])
-            total = sum(r.count for r in refs)
-            values = (VALUE_TYPES[type_name] * total)()
-            view = np.ctypeslib.as_array(values)
-            self._calls.append(instance.batch_getter(type_name, vrs, values))
-            self.blocks.append(view)
+            block = ValueBlock(instance.raw, refs[0].type, [r.value_reference for r in refs],
+                               sum(r.count for r in refs))
+            self._calls.append(block.get)
+            if block.decodes:
+                self._decoded.append(block)
+            self.blocks.append(block.view)
             start = 0
             for name, ref in zip(members, refs, strict=True):
-                self.layout[name] = (block, start, start + ref.count)
-                self.views[name] = view[start:start + ref.count]
+                self.layout[name] = (index, start, start + ref.count)
+                self.views[name] = block.view[start:start + ref.count]
                 start += ref.count
 
     def read(self) -> None:
         call = self.instance.call
         for prepared in self._calls:
             call(prepared)
+        for block in self._decoded:
+            block.values()

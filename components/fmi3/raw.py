@@ -19,16 +19,17 @@ import ctypes
 from ctypes import c_double, c_int, c_size_t, c_void_p
 from pathlib import Path
 
-from fmpy.fmi3 import fmi3Boolean, fmi3Float64, fmi3Int32, fmi3ValueReference
+from fmpy.fmi3 import fmi3Boolean, fmi3ValueReference
 
 from components.errors import ImporterError
+from components.fmi3.types import NUMERIC_FUNCTIONS, TYPES
 
-#: FMI type name -> ctypes value type of its getter and setter.
-VALUE_TYPES: dict[str, type] = {"Float64": fmi3Float64, "Int32": fmi3Int32, "Boolean": fmi3Boolean}
-
-#: The functions this adapter calls; every one returns fmi3Status (int).
-FUNCTIONS = ("fmi3DoStep", "fmi3GetFMUState", "fmi3SetFMUState",
-             *(f"fmi3{direction}{name}" for direction in ("Get", "Set") for name in VALUE_TYPES))
+#: The functions checked when the library is loaded (every FMU steps and every one we run saves state); the
+#: getters and setters of each type are looked up when a variable of that type is first used.
+FUNCTIONS = ("fmi3DoStep", "fmi3GetFMUState", "fmi3SetFMUState")
+#: Every getter and setter this adapter may call.
+VALUE_FUNCTIONS = tuple(f"fmi3{direction}{name}" for direction in ("Get", "Set")
+                        for name in (*NUMERIC_FUNCTIONS, "String", "Binary"))
 
 
 def library_path(unzip_directory: Path | str, model_identifier: str, platform: str) -> Path:
@@ -63,10 +64,12 @@ class PreparedCall:
 class RawFunctions:
     """Direct calls into one FMU instance. Every call returns the FMI status (0 OK ... 4 Fatal)."""
 
-    def __init__(self, instance: c_void_p, functions: dict[str, ctypes._CFuncPtr]) -> None:
+    def __init__(self, instance: c_void_p, functions: dict[str, ctypes._CFuncPtr],
+                 library: ctypes.CDLL | None = None) -> None:
         #: shared by every prepared call of this instance and read at each call: `release` sets it to NULL
         self.instance = instance
         self._functions = functions
+        self._library = library
         self._time_s, self._step_s = c_double(), c_double()
         self._no_set_state_prior = {True: fmi3Boolean(True), False: fmi3Boolean(False)}
 
@@ -87,17 +90,50 @@ class RawFunctions:
                 raise ImporterError(f"raw FMI calls: {library.name} does not export {name}") from None
             function.restype = c_int
             functions[name] = function
-        return cls(c_void_p(instance) if isinstance(instance, int) else instance, functions)
+        return cls(c_void_p(instance) if isinstance(instance, int) else instance, functions, dll)
+
+    def function(self, name: str) -> ctypes._CFuncPtr:
+        """The library's function `name` (FMI 3.0 requires every function; ImporterError names a missing one)."""
+        if name not in self._functions:
+            if self._library is None:
+                raise ImporterError(f"raw FMI calls: {name} was not loaded")
+            try:
+                function = self._library[name]
+            except AttributeError:
+                raise ImporterError(f"raw FMI calls: the FMU's library does not export {name}") from None
+            function.restype = c_int
+            self._functions[name] = function
+        return self._functions[name]
 
     def values_call(self, direction: str, type_name: str, vrs: ctypes.Array, values: ctypes.Array) -> PreparedCall:
-        """fmi3Get<type> or fmi3Set<type> (`direction` "Get" or "Set") of `vrs` into or from `values`, whose
-        length is the number of values (the arrays must be of fmi3ValueReference and of the type's values)."""
-        if vrs._type_ is not fmi3ValueReference or values._type_ is not VALUE_TYPES[type_name]:
-            raise TypeError(f"fmi3{direction}{type_name}: arrays of {vrs._type_.__name__} and "
+        """fmi3Get<T> or fmi3Set<T> (`direction` "Get" or "Set") of `vrs` into or from `values`, whose length is
+        the number of values, for a numeric, Boolean or Enumeration type (Enumeration goes through Int64)."""
+        fmi = TYPES[type_name]
+        if vrs._type_ is not fmi3ValueReference or values._type_ is not fmi.ctype:
+            raise TypeError(f"fmi3{direction}{fmi.function}: arrays of {vrs._type_.__name__} and "
                             f"{values._type_.__name__}, not of fmi3ValueReference and {type_name}")
-        name = f"fmi3{direction}{type_name}"
-        return PreparedCall(name, self._functions[name], (self.instance, vrs, c_size_t(len(vrs)), values,
-                                                         c_size_t(len(values))))
+        name = f"fmi3{direction}{fmi.function}"
+        return PreparedCall(name, self.function(name), (self.instance, vrs, c_size_t(len(vrs)), values,
+                                                        c_size_t(len(values))))
+
+    def string_call(self, direction: str, vrs: ctypes.Array, values: ctypes.Array) -> PreparedCall:
+        """fmi3GetString / fmi3SetString of `vrs` into or from `values`, an array of c_char_p (on get the pointers
+        are the FMU's, valid until its next call)."""
+        if vrs._type_ is not fmi3ValueReference or values._type_ is not ctypes.c_char_p:
+            raise TypeError(f"fmi3{direction}String: arrays of fmi3ValueReference and c_char_p expected")
+        name = f"fmi3{direction}String"
+        return PreparedCall(name, self.function(name), (self.instance, vrs, c_size_t(len(vrs)), values,
+                                                        c_size_t(len(values))))
+
+    def binary_call(self, direction: str, vrs: ctypes.Array, sizes: ctypes.Array, values: ctypes.Array) -> PreparedCall:
+        """fmi3GetBinary / fmi3SetBinary of `vrs` with `sizes` (c_size_t) and `values` (c_void_p: each value's
+        bytes; on get the FMU's, valid until its next call)."""
+        if (vrs._type_ is not fmi3ValueReference or sizes._type_ is not c_size_t or values._type_ is not c_void_p
+                or len(sizes) != len(values)):
+            raise TypeError(f"fmi3{direction}Binary: arrays of fmi3ValueReference, c_size_t and c_void_p expected")
+        name = f"fmi3{direction}Binary"
+        return PreparedCall(name, self.function(name), (self.instance, vrs, c_size_t(len(vrs)), sizes, values,
+                                                        c_size_t(len(values))))
 
     def do_step(self, time_s: float, step_s: float, no_set_state_prior: bool, out: tuple) -> int:
         """fmi3DoStep; `out` holds byref()s of (eventHandlingNeeded, terminate, earlyReturn, lastSuccessfulTime)."""
