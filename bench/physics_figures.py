@@ -20,7 +20,7 @@ def robot_figures(repeats: int) -> list[Figure]:
                                            lambda: robot.fmu_sub_step_us(references, 0.01),
                                            lambda: robot.cpp_baseline(harness, repeats=1)["aba_contact_us"])
     bare = [robot.cpp_baseline(harness, repeats=1) for _ in range(repeats)]
-    dynamics_us = statistics.median(run["crba_cholesky_us"] + run["nonlinear_effects_us"] for run in bare)
+    dynamics_us = statistics.median(run["crba_us"] + run["nonlinear_effects_us"] for run in bare)
     python = robot.python_bindings()
     references_1ms = robot.cpg_references(2.0, 0.001)
     at_1ms = [robot.fmu_sub_step_us(references_1ms, 0.001) for _ in range(repeats)]
@@ -34,9 +34,9 @@ def robot_figures(repeats: int) -> list[Figure]:
                "Python reference step", "us"),
         Figure("robot FMU per step at 1 ms exchange from Python (an FMI set + doStep per physics step)",
                statistics.median(at_1ms), python_sub_step, "one sub-step inside a 10 ms doStep from Python", "us"),
-        # the floor of a linearly implicit step on Pinocchio: its mass matrix (CRBA, Cholesky) and bias forces
-        Figure("real-time factor ceiling at 1 ms physics: Pinocchio's CRBA + Cholesky + nonlinear effects alone, "
-               "10 per 10 ms step (no contact, no CPG, no master)", 1e3 / dynamics_us, 100.0, "target 100", "x"),
+        # the floor of a linearly implicit step on Pinocchio: its mass matrix (CRBA) and bias forces (RNEA, a = 0)
+        Figure("real-time factor ceiling at 1 ms physics: Pinocchio's CRBA and nonlinear effects alone, 10 per "
+               "10 ms step (no contact, no solve, no CPG, no master)", 1e3 / dynamics_us, 100.0, "target 100", "x"),
     ]
 
 

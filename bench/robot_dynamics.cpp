@@ -49,6 +49,12 @@ int main(int argc, char **argv) {
         data.M.triangularView<Eigen::StrictlyLower>() = data.M.transpose().triangularView<Eigen::StrictlyLower>();
         sink = data.M.llt().solve(tau)[0];
     });
+    /* what the FMU's linearly implicit step needs of Pinocchio: M(q) by CRBA (the FMU solves its own block
+     * structure, so no factorisation here) */
+    const double crba_only = microseconds_per_call(n, [&] {
+        pinocchio::crba(model, data, q, pinocchio::Convention::WORLD);
+        sink = data.M(0, 0);
+    });
     const double rnea = microseconds_per_call(n, [&] { sink = pinocchio::nonLinearEffects(model, data, q, v)[0]; });
     const double kinematics = microseconds_per_call(n, [&] {
         pinocchio::computeJointJacobians(model, data, q);
@@ -81,8 +87,8 @@ int main(int argc, char **argv) {
         }
         sink = pinocchio::aba(model, data, q_stand, v, generalized, pinocchio::Convention::WORLD)[0];
     });
-    std::printf("{\"aba_us\": %.4f, \"aba_contact_us\": %.4f, \"crba_cholesky_us\": %.4f, "
-                "\"nonlinear_effects_us\": %.4f, \"jacobians_6_feet_us\": %.4f}\n", aba, aba_contact, crba, rnea,
-                kinematics);
+    std::printf("{\"aba_us\": %.4f, \"aba_contact_us\": %.4f, \"crba_cholesky_us\": %.4f, \"crba_us\": %.4f, "
+                "\"nonlinear_effects_us\": %.4f, \"jacobians_6_feet_us\": %.4f}\n", aba, aba_contact, crba, crba_only,
+                rnea, kinematics);
     return 0;
 }
