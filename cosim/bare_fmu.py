@@ -4,9 +4,12 @@ with its default experiment chosen as `fmpy simulate` chooses it (fmpy/simulatio
 - start: the DefaultExperiment's startTime, else 0;
 - stop: its stopTime, else start + 1 s;
 - communication step: the Co-Simulation fixedInternalStepSize, else the DefaultExperiment's stepSize, doubled while
-  the run would take more than 1000 steps; else FMPy's `auto_interval` of the run's length.
+  the run would take more than 1000 steps; else FMPy's `auto_interval` of the run's length. Where that step does
+  not divide the run, FMPy takes a short last step; this master steps on one grid, so the step is shortened to
+  the nearest one that does (a `--step` given is kept, and the stop moved up to its grid as in any run).
 
-The one component is named after the FMU's model identifier and logs every output on /<identifier>/outputs.
+The one component is named after the FMU's model identifier and logs every output on /<identifier>/outputs (an FMU
+the registry knows, ours, logs its channel groups instead).
 """
 
 from __future__ import annotations
@@ -38,26 +41,49 @@ def default_experiment(description: object) -> tuple[float, float, float]:
     return start, stop, step
 
 
-def scenario_for_fmu(fmu_path: Path, step_s: float | None = None) -> Scenario:
-    """A scenario that runs `fmu_path` alone with its default experiment (`step_s` overrides the step)."""
+def on_grid(start_s: float, stop_s: float, step_s: float) -> float:
+    """`step_s`, or the nearest shorter step that divides stop - start into whole steps (FMPy shortens the last
+    step instead; this master steps on one grid t0 + n h, so the run still ends at the stop time)."""
+    steps = (stop_s - start_s) / step_s
+    if abs(steps - round(steps)) <= 1e-9 * max(1.0, steps):
+        return step_s
+    return (stop_s - start_s) / math.ceil(steps)
+
+
+def scenario_for_fmu(fmu_path: Path, step_s: float | None = None, stop_s: float | None = None,
+                     validate: bool = True) -> Scenario:
+    """A scenario that runs `fmu_path` alone with its default experiment (`step_s`, `stop_s` override them;
+    `validate` false runs a model description that does not conform to the schema)."""
     where = str(fmu_path)
     if not fmu_path.is_file():
         raise ScenarioError(where, "", "no such file" if not fmu_path.exists() else "is not a regular file")
     try:
-        description = read_description(fmu_path)
+        description = read_description(fmu_path, validate)
     except ImporterError as error:
-        raise ScenarioError(where, "", str(error).removeprefix(f"{where}: ")) from None
+        hint = "; if it is known to run despite this, add --no-validate" if validate and "validate" in str(error) else ""
+        raise ScenarioError(where, "", str(error).removeprefix(f"{where}: ") + hint) from None
     if description.coSimulation is None:
         raise ScenarioError(where, "", "the FMU has no Co-Simulation interface; hexapod runs FMI 3.0 Co-Simulation "
                                        "FMUs only")
     start, stop, step = default_experiment(description)
-    step = step_s if step_s is not None else step
-    if not (math.isfinite(step) and MIN_STEP_S <= step <= MAX_STEP_S):
+    stop = stop if stop_s is None else stop_s
+    step = step if step_s is None else step_s
+    for value, option in ((stop, "--stop-time"), (step, "--step")):
+        if not math.isfinite(value):
+            raise ScenarioError(where, option, f"must be finite, got {value}")
+    if not MIN_STEP_S <= step <= MAX_STEP_S:
         raise ScenarioError(where, "--step", f"the communication step {step:g} s is outside {MIN_STEP_S:g} to "
                                              f"{MAX_STEP_S:g} s; give one with --step")
+    if not stop > start:
+        raise ScenarioError(where, "--stop-time", f"the stop time {stop:g} s is not after the start, {start:g} s")
+    if step_s is None:
+        step = on_grid(start, stop, step)
+    else:                                  # the step given is kept: the stop moves up to its grid, as in any run
+        stop = start + math.ceil((stop - start) / step - 1e-9) * step
     identifier = description.coSimulation.modelIdentifier
     text = (f"# {fmu_path.name} alone, with its default experiment (hexapod run MODEL.fmu)\n"
             f"[experiment]\nstart = {start!r}\nstop = {stop!r}\nstep = {step!r}\n\n"
-            f"[components.{json.dumps(identifier)}]\nfmu = {json.dumps(str(fmu_path.resolve()))}\n\n"
+            f"[components.{json.dumps(identifier)}]\nfmu = {json.dumps(str(fmu_path.resolve()))}\n"
+            f"validate = {'true' if validate else 'false'}\n\n"
             "[logging]\ndecimation = 1      # every communication point, as fmpy records them\n")
     return parse_scenario(text, where)

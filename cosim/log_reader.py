@@ -142,7 +142,7 @@ class _TypedColumn(_Column):
                 return array if array.dtype.kind == "b" else None
             if kind == "integer":                        # exact: a value outside the type is refused, not wrapped
                 return np.array(value, dtype=self.fmi.dtype) if array.dtype.kind in "iu" else None
-            return array.astype(self.fmi.dtype) if array.dtype.kind in "iuf" else None
+            return array.astype(self.fmi.dtype, copy=False) if array.dtype.kind in "iuf" else None
         except (ValueError, TypeError, OverflowError, binascii.Error):
             return None
 

@@ -162,6 +162,11 @@ class Master:
                                f"{', '.join(self.instances)}")
         for component in self.system.components:
             instance = self.instances[component.name]
+            resized = [n for n in overrides.get(component.name, {})
+                       if component.variables.get(n) and component.variables[n].causality == "structuralParameter"]
+            if resized:
+                raise HexapodError(f"reset: {component.name}.{resized[0]} is a structural parameter (it sizes "
+                                   "arrays, and the log's channels with them); set it in the scenario")
             if self._initialized:
                 instance.reset()
             instance.initialize(self.start_s, {**component.start_values, **overrides.get(component.name, {})})

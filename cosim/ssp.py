@@ -34,8 +34,8 @@ _SSC_TYPES = {"Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int16":
 def _ssc_type(component: str, info: object) -> str:
     """The SSP 1.0 type of a variable; HexapodError naming it if SSP 1.0 has none that holds its values."""
     if info.type not in _SSC_TYPES:
-        raise HexapodError(f"export-ssp: {component}.{info.name} is {info.type}, which no SSP 1.0 connector or "
-                           "parameter type holds (Real, 32-bit Integer, Boolean, String)")
+        raise HexapodError(f"export-ssp: {component}.{info.name} is {info.type}; this export writes the SSP 1.0 "
+                           "types Real, Integer (32-bit), Boolean and String only")
     return _SSC_TYPES[info.type]
 
 

@@ -58,6 +58,10 @@ class System:
         return [c for c in self.components if c.kind == kind]
 
 
+#: The largest array size a structural parameter may set (each communication point logs every element).
+MAX_STRUCTURAL_SIZE = 10**6
+
+
 def _fmu_path(config: ComponentConfig, scenario: Scenario, key: str) -> Path:
     if config.fmu in COMPONENTS:
         return component(config.fmu).build().path
@@ -175,6 +179,11 @@ def _check_connection(index: int, connection: Connection, components: dict[str, 
         return found
 
     source, target = info(connection.source, "from"), info(connection.target, "to")
+    for endpoint, found in ((connection.source, source), (connection.target, target)):
+        if not _exchangeable(found):
+            raise ScenarioError(path, key, f"{endpoint} is {'a clocked ' + found.type if found.clocked else found.type}"
+                                           "; a connection joins variables the importer exchanges outside event "
+                                           "mode (every FMI 3.0 type but Clock, not clocked)")
     for side, endpoint, found, wanted, verb in (("from", connection.source, source, "output", "starts at"),
                                                 ("to", connection.target, target, "input", "ends at")):
         if found.causality != wanted:
@@ -208,27 +217,40 @@ def _driven_inputs(connections: tuple[Connection, ...], path: str) -> set[tuple[
     return set(driven)
 
 
+def _exchangeable(info: VariableRef) -> bool:
+    """Whether the importer gets and sets it outside event mode (every FMI 3.0 type but Clock, not clocked)."""
+    return info.type in TYPES and not info.clocked
+
+
 def _channel_groups(entry: Component | None, variables: dict[str, VariableRef]) -> dict[str, tuple]:
     """The entry's channel groups, or every output on GENERIC_GROUP for an FMU the registry does not know."""
     if entry is not None:
         return dict(entry.channels)
-    outputs = tuple((v.name, v.name) for v in variables.values() if v.causality == "output" and v.type in TYPES)
+    outputs = tuple((v.name, v.name) for v in variables.values() if v.causality == "output" and _exchangeable(v))
     return {GENERIC_GROUP: outputs} if outputs else {}
 
 
 def _sized_variables(description: object, config: ComponentConfig, path: str, key: str) -> dict[str, VariableRef]:
     """The FMU's variables, arrays sized by the structural parameters the scenario sets (else their starts)."""
+    sizing = {d.variable.name if d.variable is not None else None
+              for v in description.modelVariables for d in v.dimensions or [] if d.start is None}
+    declared = {v.name: v for v in description.modelVariables}
+    structural = {}
+    for name, value in config.parameters.items():
+        if name in sizing and name in declared and declared[name].causality == "structuralParameter":
+            fmi = TYPES.get(declared[name].type)
+            if fmi is None or fmi.kind != "integer" or isinstance(value, list):
+                raise ScenarioError(path, f"{key}.parameters.{name}", f"{name} sizes arrays: a whole number, got "
+                                                                       f"{value!r}")
+            try:
+                structural[name] = convert(fmi, value, name)
+            except ValueError as error:
+                raise ScenarioError(path, f"{key}.parameters.{name}", str(error)) from None
+            if not 0 <= structural[name] <= MAX_STRUCTURAL_SIZE:
+                raise ScenarioError(path, f"{key}.parameters.{name}", f"{name} = {value} sizes arrays; at most "
+                                                                       f"{MAX_STRUCTURAL_SIZE} here")
     try:
-        declared = variable_refs(description)
-        structural = {}
-        for name, value in config.parameters.items():
-            info = declared.get(name)
-            if info is not None and info.causality == "structuralParameter":
-                message = _check_value(value, info)
-                if message:
-                    raise ScenarioError(path, f"{key}.parameters.{name}", message)
-                structural[name] = int(value)
-        return variable_refs(description, structural) if structural else declared
+        return variable_refs(description, structural)
     except ImporterError as error:
         raise ScenarioError(path, f"{key}.fmu", str(error)) from None
 
@@ -248,8 +270,9 @@ def _resolve_component(config: ComponentConfig, scenario: Scenario, warnings: li
                         "description against the FMI 3.0 schema")
     variables = _sized_variables(description, config, path, key)
     for info in variables.values():
-        if info.causality == "output" and info.type not in TYPES:
-            reason = UNSUPPORTED_TYPES.get(info.type, "not an FMI 3.0 type")
+        if info.causality == "output" and not _exchangeable(info):
+            reason = ("it belongs to a clock, read in event mode only" if info.clocked else
+                      UNSUPPORTED_TYPES.get(info.type, "not an FMI 3.0 type"))
             warnings.append(f"{path}: {key}: output {info.name} ({info.type}) is not logged: {reason}")
     identifier = description.coSimulation.modelIdentifier
     entry = component(config.fmu) if config.fmu in COMPONENTS else component_for_identifier(identifier)

@@ -32,6 +32,8 @@ def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[arg
     run.add_argument("--stop-time", type=float, metavar="S", help="stop here instead of the scenario's stop time")
     run.add_argument("--step", type=float, metavar="H", help="communication step instead of the scenario's or "
                                                              "the FMU's default")
+    run.add_argument("--no-validate", action="store_true", help="a bare FMU: run it without checking its model "
+                                                                "description against the FMI 3.0 schema")
     run.add_argument("--out", type=Path, metavar="LOG", help="log file (default logs/<scenario>-<time>.mcap)")
     run.add_argument("--json", type=Path, metavar="SUMMARY", help="also write the summary as JSON")
     run.add_argument("--force", action="store_true", help="overwrite an existing --json file")
@@ -63,7 +65,7 @@ def command_run(args: argparse.Namespace) -> int:
     if args.json:
         writable(args.json, "the JSON summary", args.force)         # before the run, not after it
     with console.status(escape(f"loading {args.scenario} (building FMUs if needed) ...")):
-        system = _system_to_run(args.scenario, args.step)
+        system = _system_to_run(args.scenario, args.step, args.stop_time, not args.no_validate)
     check_learning_section(system)
     for warning in system.warnings:
         print_warning(warning)
@@ -91,15 +93,17 @@ def command_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _system_to_run(path: Path, step_s: float | None):  # noqa: ANN202 - a cosim.system.System
-    """The system of a scenario file, or of a bare FMU (`MODEL.fmu`) with its default experiment; `step_s`
-    overrides the communication step."""
+def _system_to_run(path: Path, step_s: float | None, stop_s: float | None, validate: bool):  # noqa: ANN202
+    """The system (cosim.system.System) of a scenario file, or of a bare FMU (`MODEL.fmu`) with its default
+    experiment, `stop_s` its stop; `step_s` overrides the communication step."""
     from cosim.bare_fmu import scenario_for_fmu
     from cosim.scenario import load_scenario, scenario_variant
     from cosim.system import resolve
 
     if path.suffix.lower() == ".fmu":
-        return resolve(scenario_for_fmu(path, step_s))
+        return resolve(scenario_for_fmu(path, step_s, stop_s, validate))
+    if not validate:
+        raise HexapodError("--no-validate is for a bare FMU; in a scenario set validate = false on the component")
     scenario = load_scenario(path)
     return resolve(scenario_variant(scenario, {"experiment.step": step_s}) if step_s is not None else scenario)
 

@@ -57,6 +57,8 @@ class VariableRef:
     items: dict[str, int] | None = None
     #: the structural parameters sizing it (one per <Dimension valueReference>), by name
     dimension_parameters: tuple[str, ...] = ()
+    #: it belongs to clocks (FMI 3.0 `clocks` attribute): read and set in event mode only
+    clocked: bool = False
 
     @property
     def count(self) -> int:
@@ -146,7 +148,8 @@ def variable_refs(description: ModelDescription,
         refs[v.name] = VariableRef(v.name, v.valueReference, v.type, v.causality, v.variability, tuple(shape),
                                    v.unit if v.type in ("Float64", "Float32") else None, v.start, v.description,
                                    bound(v.min) if v.min is not None else None,
-                                   bound(v.max) if v.max is not None else None, items, tuple(parameters))
+                                   bound(v.max) if v.max is not None else None, items, tuple(parameters),
+                                   bool(getattr(v, "clocks", None)))
     return refs
 
 
@@ -174,11 +177,16 @@ def check_archive(fmu_path: Path) -> None:
                             "is unpacked once per instance and per worker)")
 
 
-def check_exchangeable(ref: VariableRef, instance: str) -> None:
-    """ImporterError naming the instance, the variable and the feature unless its type can be got and set."""
+def check_exchangeable(ref: VariableRef, instance: str, fmu: Path | str | None = None) -> None:
+    """ImporterError naming the instance (and FMU file), the variable and the feature unless its type can be got
+    and set outside event mode."""
+    where = f"{instance}.{ref.name}" + (f" ({Path(fmu).name})" if fmu else "")
     if ref.type not in TYPES:
         reason = UNSUPPORTED_TYPES.get(ref.type, "FMI 3.0 has no such type")
-        raise ImporterError(f"{instance}.{ref.name}: {ref.type} variables are not supported ({reason})")
+        raise ImporterError(f"{where}: {ref.type} variables are not supported ({reason})")
+    if ref.clocked:
+        raise ImporterError(f"{where}: a clocked variable is not supported (it is read and set in event mode, "
+                            "which this importer does not enter)")
 
 
 class FmuInstance:
@@ -291,7 +299,8 @@ class FmuInstance:
         for name, value in structural.items():
             self._set_naming(name, value)
         self._call("fmi3ExitConfigurationMode", self._slave.exitConfigurationMode)
-        values = {name: self.get(name) for name in structural}
+        # the values as set (not read back: an FMU may refuse gets in the instantiated state)
+        values = {name: self.convert(name, value)[0] for name in structural}
         self.refs = variable_refs(self.description, {**self._structural, **values})
         self._structural.update(values)
         self._blocks.clear()
@@ -355,7 +364,7 @@ class FmuInstance:
         """One variable's buffers and its prepared get and set, made once."""
         if name not in self._blocks:
             ref = self.ref(name)
-            check_exchangeable(ref, self.name)
+            check_exchangeable(ref, self.name, self.path)
             self._blocks[name] = ValueBlock(self._raw, ref.type, (ref.value_reference,), ref.count)
         return self._blocks[name]
 
@@ -374,7 +383,7 @@ class FmuInstance:
         """`value` (a scalar or an array-like of the variable's size) as the flat values of `name`; HexapodError
         saying why its type cannot hold them (its min and max are the FMU's to check, FMI 3.0)."""
         ref = self.ref(name)
-        check_exchangeable(ref, self.name)
+        check_exchangeable(ref, self.name, self.path)
         fmi = TYPES[ref.type]
         if fmi.kind == "float" and isinstance(value, np.ndarray) and value.dtype.kind in "iuf":   # no per-element work
             flat = value.astype(np.float64).ravel()
@@ -396,7 +405,7 @@ class FmuInstance:
     def set(self, name: str, value: object) -> None:
         """Set one variable from a scalar or an array-like of its size (checked against what its type holds)."""
         block = self._blocks.get(name) or self._block(name)
-        if block.count == 1 and type(value) is float and block.type.name == "Float64":    # the common case, fast
+        if block.count == 1 and type(value) in (float, np.float64) and block.type.name == "Float64":   # the common case
             block.buffer[0] = value
         else:
             block.put(self.convert(name, value))
@@ -483,10 +492,11 @@ class VariableReader:
         groups: dict[str, list[str]] = {}
         for name in self.names:
             ref = instance.ref(name)
-            check_exchangeable(ref, instance.name)
+            check_exchangeable(ref, instance.name, instance.path)
             groups.setdefault(TYPES[ref.type].function, []).append(name)   # Enumeration shares Int64's call
-        self._calls: list[PreparedCall] = []
-        self._decoded: list[ValueBlock] = []
+        #: each block's get, and the block if its values are decoded from the FMU's pointers (String, Binary),
+        #: which must happen before the next call to the FMU (FMI 3.0: the pointers may be freed by it)
+        self._calls: list[tuple[PreparedCall, ValueBlock | None]] = []
         self.blocks: list[np.ndarray] = []
         self.views: dict[str, np.ndarray] = {}
         #: name -> (block index, start, stop)
@@ -495,9 +505,7 @@ class VariableReader:
             refs = [instance.ref(n) for n in members]
             block = ValueBlock(instance.raw, refs[0].type, [r.value_reference for r in refs],
                                sum(r.count for r in refs))
-            self._calls.append(block.get)
-            if block.decodes:
-                self._decoded.append(block)
+            self._calls.append((block.get, block if block.decodes else None))
             self.blocks.append(block.view)
             start = 0
             for name, ref in zip(members, refs, strict=True):
@@ -507,7 +515,7 @@ class VariableReader:
 
     def read(self) -> None:
         call = self.instance.call
-        for prepared in self._calls:
+        for prepared, decoded in self._calls:
             call(prepared)
-        for block in self._decoded:
-            block.values()
+            if decoded is not None:
+                decoded.values()

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import re
 from collections.abc import Sequence
 from ctypes import c_char_p, c_size_t, c_void_p
 
@@ -19,6 +20,8 @@ from components.fmi3.raw import PreparedCall, RawFunctions
 from components.fmi3.types import TYPES, FmiType
 
 FLOAT32_MAX = float(np.finfo(np.float32).max)
+#: A Binary written as text: hexadecimal digits, two per byte
+HEX_BYTES = re.compile(r"(0x)?(?:[0-9a-fA-F]{2})*")
 
 
 def convert(fmi: FmiType, value: object, label: str, items: dict[str, int] | None = None) -> object:
@@ -39,10 +42,10 @@ def convert(fmi: FmiType, value: object, label: str, items: dict[str, int] | Non
         return value
     if kind == "binary":
         if isinstance(value, str):            # FMI's own text form of a Binary (its start attribute)
-            try:
-                return bytes.fromhex(value.removeprefix("0x"))
-            except ValueError:
-                raise ValueError(f"{label} is Binary: a string of hexadecimal digits, got {value!r}") from None
+            if not HEX_BYTES.fullmatch(value):
+                raise ValueError(f"{label} is Binary: a string of hexadecimal digits, two per byte (an optional "
+                                 f"0x first), got {value!r}")
+            return bytes.fromhex(value.removeprefix("0x"))
         if not isinstance(value, bytes | bytearray):
             raise ValueError(f"{label} is Binary, got {type(value).__name__} (bytes, or a string of hexadecimal "
                              "digits)")

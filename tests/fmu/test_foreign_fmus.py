@@ -26,7 +26,8 @@ from tests.fmus import all_types
 from tests.fmus.discard_probe import spec as probe
 
 NUMERIC_OUTPUTS = ("y_f32", "y_f64", "y_i8", "y_u8", "y_i16", "y_u16", "y_i32", "y_u32", "y_i64", "y_u64", "y_bool",
-                   "y_enum", "y_arr", "y_mat", "y_event")
+                   "y_enum", "y_arr", "y_mat", "y_event", "echo_u64", "echo_enum", "echo_shade")
+TEXT_OUTPUTS = ("y_str", "y_bin", "echo_str", "echo_bin")
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +84,8 @@ def _fmpy_strings(fmu: Path, names: tuple[str, ...], steps: int, step_s: float, 
 def test_every_type_is_logged_and_equals_fmpy_at_every_point(all_types_fmu, tmp_path):
     system, result, log = _bare_run(all_types_fmu, tmp_path)
     series = log.series["/all_types/outputs"]
-    assert set(series.fields) == {*NUMERIC_OUTPUTS, "y_str", "y_bin"}              # all 17 outputs
+    assert set(series.fields) == {*NUMERIC_OUTPUTS, *TEXT_OUTPUTS}      # every output but the clock and its variable
+    assert sum("is not logged" in w and ("tick (Clock)" in w or "y_clocked" in w) for w in system.warnings) == 2
     start, stop, step = default_experiment(fmpy.read_model_description(str(all_types_fmu)))
     reference = fmpy.simulate_fmu(str(all_types_fmu), stop_time=stop, output_interval=step)
     _same_points(series.times_s, reference["time"])
@@ -93,8 +95,11 @@ def test_every_type_is_logged_and_equals_fmpy_at_every_point(all_types_fmu, tmp_
         np.testing.assert_array_equal(ours, theirs, err_msg=name)
     assert series["y_u64"][-1] == 18_000_000_000_000_000_100      # 2^64 range, not a float's 18000000000000000000
     assert series["y_i64"][1] - series["y_i64"][0] == 1
-    strings = _fmpy_strings(all_types_fmu, ("y_str", "y_bin"), len(series) - 1, step)
-    assert list(series["y_str"]) == strings["y_str"] and list(series["y_bin"]) == strings["y_bin"]
+    # the FMU overwrites a String or Binary value at its next call: a reader that decoded late would read 'XXX'
+    strings = _fmpy_strings(all_types_fmu, TEXT_OUTPUTS, len(series) - 1, step)
+    for name in TEXT_OUTPUTS:
+        assert list(series[name]) == strings[name], name
+    assert series["y_str"][3] == "hello 3" and series["y_bin"][3] == b"\x0b\xad\xca\xfe\x03"
     assert series["y_event"][series.times_s < 0.1234].max() == 0 and series["y_event"][-1] == 1   # inside a step
 
 
@@ -134,6 +139,7 @@ def test_scenario_values_of_every_type_are_set_and_checked(all_types_fmu, tmp_pa
     assert series["y_u64"][0] == 2**64 - 1 and series["y_i64"][0] == -(2**63) and series["y_i8"][0] == -128
     assert series["y_str"][0] == "grüß 0" and series["y_bin"][0] == b"\x00\xff\x00"
     assert series["y_bool"][0] and series["y_f32"][4] == np.float32(1.0)
+    assert series["y_enum"][0] == 3                               # "Blue" set as its value 3, not its index 2
     for key, value, message in (("p_u8", 256, r"256 does not fit UInt8 \(0 to 255\)"),
                                 ("p_u64", -1, "does not fit UInt64"),
                                 ("p_i32", 1.5, "is an integer"),
@@ -141,6 +147,8 @@ def test_scenario_values_of_every_type_are_set_and_checked(all_types_fmu, tmp_pa
                                 ("p_enum", 7, "not an item of its enumeration"),
                                 ("p_enum", "Purple", "no item 'Purple'"),
                                 ("p_bin", "xyz", "hexadecimal digits"),
+                                ("p_bin", "0ba", "hexadecimal digits"),
+                                ("p_bin", "0b ad", "hexadecimal digits"),
                                 ("p_str", 3, "is a String"),
                                 ("n", 0, "below its minimum 1")):
         with pytest.raises(ScenarioError, match=message):
@@ -148,34 +156,49 @@ def test_scenario_values_of_every_type_are_set_and_checked(all_types_fmu, tmp_pa
                                                                        value}))
 
 
-def test_connections_join_one_type_only(all_types_fmu, tmp_path):
-    text = f"""[experiment]
+TWO = """[experiment]
 stop = 0.1
 [components.a]
-fmu = "{all_types_fmu}"
+fmu = "{fmu}"
 [components.b]
-fmu = "{all_types_fmu}"
-[[connections]]
-from = "a.y_i32"
-to = "b.u_i32"
-[[connections]]
-from = "a.y_f64"
-to = "b.u_f64"
+fmu = "{fmu}"
+{connections}
 [logging]
-directory = "{tmp_path}"
+directory = "{logs}"
 decimation = 1
 """
+
+
+def _two(fmu: Path, tmp_path: Path, *pairs: tuple[str, str]):  # noqa: ANN202 - a System
     from cosim.scenario import parse_scenario
 
-    system = resolve(parse_scenario(text, str(tmp_path / "two.toml")))
+    connections = "".join(f'[[connections]]\nfrom = "a.{s}"\nto = "b.{t}"\n' for s, t in pairs)
+    return resolve(parse_scenario(TWO.format(fmu=fmu, connections=connections, logs=tmp_path),
+                                  str(tmp_path / "two.toml")))
+
+
+def test_connections_of_every_type_carry_their_values(all_types_fmu, tmp_path):
+    system = _two(all_types_fmu, tmp_path, ("y_i32", "u_i32"), ("y_f64", "u_f64"), ("y_str", "u_str"),
+                  ("y_bin", "u_bin"), ("y_u64", "u_u64"), ("y_enum", "u_enum"))
     log = read_log(run_scenario(system).log_path)
     a, b = log.series["/a/outputs"], log.series["/b/outputs"]
-    # Gauss-Seidel: b steps with a's new outputs, so b's y_i32 = p_i32 + a.y_i32 + k
+    # Gauss-Seidel: b steps with a's new outputs, so b's y_i32 = p_i32 + a.y_i32 + k; b echoes what it was given
     np.testing.assert_array_equal(b["y_i32"][1:], -2_000_000_000 + a["y_i32"][1:] + np.arange(1, len(b)))
-    wrong = text.replace('from = "a.y_i32"\nto = "b.u_i32"', 'from = "a.y_f64"\nto = "b.u_i32"').replace(
-        'from = "a.y_f64"\nto = "b.u_f64"', 'from = "a.y_i32"\nto = "b.u_f64"')
-    with pytest.raises(ScenarioError, match=r"type mismatch: a.y_f64 is Float64, b.u_i32 is Int32 \(a connection joins variables of one type; FMI converts none\)"):
-        resolve(parse_scenario(wrong, str(tmp_path / "wrong.toml")))
+    for output, echo in (("y_str", "echo_str"), ("y_bin", "echo_bin"), ("y_u64", "echo_u64"), ("y_enum", "echo_enum")):
+        assert list(b[echo]) == list(a[output]), output
+    assert a["y_u64"][-1] > 2**63 and b["echo_u64"].dtype == np.uint64
+
+
+@pytest.mark.parametrize("source, target, message", [
+    ("y_f64", "u_i32", r"type mismatch: a.y_f64 is Float64, b.u_i32 is Int32 \(a connection joins variables of one "
+                       r"type; FMI converts none\)"),
+    ("y_enum", "u_shade", r"a.y_enum is an enumeration of \{'Red': 1, 'Green': 2, 'Blue': 3\}, b.u_shade of"),
+    ("tick", "u_i32", r"a.tick is Clock; a connection joins variables the importer exchanges outside event mode"),
+    ("y_clocked", "u_f64", r"a.y_clocked is a clocked Float64"),
+])
+def test_a_connection_joins_one_type_only(all_types_fmu, tmp_path, source, target, message):
+    with pytest.raises(ScenarioError, match=message):
+        _two(all_types_fmu, tmp_path, (source, target))
 
 
 def test_a_discarded_step_is_halved_and_an_endless_discard_is_a_clean_error(all_types_fmu, tmp_path):
@@ -213,3 +236,88 @@ def test_each_fmu_we_build_run_bare_equals_fmpy(name, tmp_path, cpg_fmu_path, ro
                                               err_msg=f"{name}.{field.variable.name}")
                 compared.append(field.variable.name)
     assert len(compared) >= {"cpg": 5, "robot": 20, "supervisor": 5, "discard_probe": 1}[name], compared
+
+
+def test_the_importer_leaves_min_and_max_to_the_fmu_and_checks_what_the_type_holds(all_types_fmu):
+    """At run time a value is checked against its type (a silent ctypes wrap would be worse than an error) and the
+    FMU checks its own bounds: n = 0 (min 1) reaches the FMU, which refuses it in configuration mode."""
+    from components.errors import FmuCallError, HexapodError
+    from components.fmi3.importer import FmuInstance
+
+    with FmuInstance(all_types_fmu) as fmu:
+        with pytest.raises(FmuCallError, match="n must be 1 to 64"):
+            fmu.configure({"n": 0})
+    with FmuInstance(all_types_fmu) as fmu:
+        fmu.initialize(0.0)
+        with pytest.raises(HexapodError, match="does not fit Float32"):
+            fmu.convert("p_f32", np.array([1e39]))
+        with pytest.raises(HexapodError, match="does not fit Int8"):
+            fmu.set("p_i8", 200)
+        fmu.set("u_f64", np.float64(0.5))                         # the scalar fast path
+        fmu.do_step_to(0.01)
+        assert fmu.get("y_f64") == pytest.approx(2.5 * 0.01 + 0.5) and fmu.get("y_str") == "hello 1"
+
+
+def test_a_structural_parameter_cannot_change_at_a_reset(all_types_fmu):
+    from components.errors import HexapodError
+    from cosim.master import Master
+
+    system = resolve(scenario_variant(scenario_for_fmu(all_types_fmu), {"components.all_types.parameters.n": 4}))
+    with Master(system) as master:
+        master.step()
+        with pytest.raises(HexapodError, match="all_types.n is a structural parameter"):
+            master.reset({"all_types": {"n": 7}})
+        master.reset({"all_types": {"p_i8": 5}})
+        assert master.get("all_types", "y_arr").shape == (4,) and master.get("all_types", "y_i8") == 5
+
+
+@pytest.mark.parametrize("value, message", [(2.5, "n is an integer, got 2.5"), ([3], "sizes arrays"),
+                                            (10**7, "at most 1000000")])
+def test_a_structural_size_must_be_a_whole_number_within_bounds(all_types_fmu, value, message):
+    with pytest.raises(ScenarioError, match=message):
+        resolve(scenario_variant(scenario_for_fmu(all_types_fmu), {"components.all_types.parameters.n": value}))
+
+
+def test_the_default_experiment_is_chosen_as_fmpy_chooses_it():
+    from types import SimpleNamespace
+
+    from cosim.bare_fmu import on_grid
+
+    def description(experiment: object, fixed: float | None = None) -> SimpleNamespace:
+        return SimpleNamespace(defaultExperiment=experiment,
+                               coSimulation=SimpleNamespace(fixedInternalStepSize=fixed))
+
+    from fmpy.simulation import auto_interval
+
+    assert default_experiment(description(None)) == (0.0, 1.0, auto_interval(1.0))     # no experiment: fmpy's rule
+    doubled = default_experiment(description(SimpleNamespace(startTime=0, stopTime=100, stepSize=0.01)))
+    assert doubled == (0.0, 100.0, 0.16)                   # doubled until at most 1000 steps, as fmpy does
+    assert default_experiment(description(SimpleNamespace(startTime=1, stopTime=2, stepSize=0.5), fixed=0.25)) == \
+        (1.0, 2.0, 0.25)
+    assert on_grid(0.0, 10.0, 0.012) == pytest.approx(10 / 834) and on_grid(0.0, 1.0, 0.01) == 0.01
+
+
+def test_run_a_bare_fmu_as_a_user_types_it(all_types_fmu, tmp_path):
+    from tests.helpers import hexapod
+
+    summary = tmp_path / "run.json"
+    done = hexapod("run", str(all_types_fmu), "--stop-time", "0.105", "--step", "0.01", "--out",
+                   str(tmp_path / "run.mcap"), "--json", str(summary))
+    assert done.returncode == 0, done.stderr
+    assert json.loads(summary.read_text())["simulated_s"] == pytest.approx(0.11)       # moved up to the grid
+    plots = hexapod("analyze", str(tmp_path / "run.mcap"), "--out", str(tmp_path / "plots"))
+    assert plots.returncode == 0 and sorted(p.name for p in (tmp_path / "plots").iterdir()) == \
+        ["all_types_outputs.png", "all_types_outputs_2.png"]                        # 17 numeric fields, 12 a figure
+    for args, message in ((("--step", "0"), "the communication step 0 s is outside"),
+                          (("--stop-time", "-1"), "is not after the start")):
+        failed = hexapod("run", str(all_types_fmu), "--no-log", *args)
+        assert failed.returncode == 1 and message in failed.stderr and "Traceback" not in failed.stderr
+
+
+def test_export_ssp_names_a_type_it_cannot_write(all_types_fmu):
+    from components.errors import HexapodError
+    from cosim.ssp import ssd_xml
+
+    system = resolve(scenario_variant(scenario_for_fmu(all_types_fmu), {"components.all_types.parameters.p_u64": 5}))
+    with pytest.raises(HexapodError, match="all_types.p_u64 is UInt64; this export writes the SSP 1.0 types"):
+        ssd_xml(system)

@@ -7,7 +7,11 @@
  *   y_u16 = p_u16 + k % 5000, y_i32 = p_i32 + u_i32 + k, y_u32 = p_u32 + k, y_i64 = p_i64 + k, y_u64 = p_u64 + k,
  *   y_bool = (k odd) != p_bool, y_str = "<p_str> <k>", y_bin = p_bin followed by the byte k % 256,
  *   y_enum = 1 + k % 3, y_arr[i] = i t + u_f64 (i < n), y_mat[r][c] = 100 r + c + k (2 x n),
- *   y_event = the number of times t crossed event_time (0 or 1; the crossing happens inside a step).
+ *   y_event = the number of times t crossed event_time (0 or 1; the crossing happens inside a step);
+ *   y_enum = 1 + (p_enum - 1 + k) % 3 (p_enum at k = 0); echo_str, echo_bin, echo_u64, echo_enum, echo_shade = the
+ *   inputs u_str, u_bin, u_u64, u_enum, u_shade; y_clocked = k (a clocked variable: read in event mode only).
+ * Strict where FMI 3.0 is: no get in the instantiated state, and String and Binary values are served from a buffer
+ * that the FMU's next call overwrites (an importer must copy them before it calls again).
  * A doStep that would end after discard_after (if >= 0) and is longer than min_step returns fmi3Discard. */
 #include <stdint.h>
 #include <stdio.h>
@@ -29,11 +33,12 @@ typedef struct {
     uint32_t p_u32; int64_t p_i64; uint64_t p_u64; bool p_bool; char p_str[MAX_TEXT];
     uint8_t p_bin[MAX_BYTES]; size_t p_bin_size; int64_t p_enum;
     double event_time, discard_after, min_step;
-    double u_f64; int32_t u_i32;
+    double u_f64; int32_t u_i32; char u_str[MAX_TEXT]; uint8_t u_bin[MAX_BYTES]; size_t u_bin_size; uint64_t u_u64;
+    int64_t u_enum, u_shade;
     float y_f32; double y_f64; int8_t y_i8; uint8_t y_u8; int16_t y_i16; uint16_t y_u16; int32_t y_i32;
     uint32_t y_u32; int64_t y_i64; uint64_t y_u64; bool y_bool; char y_str[MAX_TEXT + 24];
     uint8_t y_bin[MAX_BYTES + 1]; size_t y_bin_size; int64_t y_enum; double y_arr[MAX_N];
-    int32_t y_mat[2 * MAX_N]; double y_event;
+    int32_t y_mat[2 * MAX_N]; double y_event; double y_clocked;
 } State;
 
 typedef struct {
@@ -42,8 +47,16 @@ typedef struct {
     fmi3InstanceEnvironment environment;
     fmi3LogMessageCallback log;
     const char *name;
-    const char *p_str_out, *y_str_out;
+    char scratch_text[4][MAX_TEXT + 24];       /* what a String get returns: overwritten by the next call */
+    uint8_t scratch_bytes[4][MAX_BYTES + 1];
 } Instance;
+
+/* Every call clobbers the String and Binary values the previous get returned (FMI 3.0 allows it). */
+static void clobber(Instance *inst) {
+    memset(inst->scratch_text, 'X', sizeof(inst->scratch_text));
+    memset(inst->scratch_bytes, 0xEE, sizeof(inst->scratch_bytes));
+    for (int i = 0; i < 4; i++) inst->scratch_text[i][MAX_TEXT + 23] = '\0';
+}
 
 static fmi3Status fail(Instance *inst, const char *message) {
     if (inst->log) inst->log(inst->environment, fmi3Error, "logStatusError", message);
@@ -67,7 +80,8 @@ static void outputs(State *s) {
     memcpy(s->y_bin, s->p_bin, s->p_bin_size);
     s->y_bin[s->p_bin_size] = (uint8_t)(k % 256);
     s->y_bin_size = s->p_bin_size + 1;
-    s->y_enum = 1 + (int64_t)(k % 3);
+    s->y_enum = 1 + (s->p_enum - 1 + (int64_t)(k % 3)) % 3;
+    s->y_clocked = (double)k;
     for (uint64_t i = 0; i < s->n; i++) {
         s->y_arr[i] = (double)i * s->time + s->u_f64;
         s->y_mat[i] = (int32_t)(i + k);
@@ -85,12 +99,14 @@ static const Slot SLOTS[] = {
     {18, 'l', AT(p_i64), 0}, {19, 'U', AT(p_u64), 0}, {20, '?', AT(p_bool), 0}, {21, 's', AT(p_str), 0},
     {22, 'y', AT(p_bin), 0}, {23, 'e', AT(p_enum), 0}, {24, 'd', AT(event_time), 0},
     {25, 'd', AT(discard_after), 0}, {26, 'd', AT(min_step), 0},
-    {30, 'd', AT(u_f64), 0}, {31, 'i', AT(u_i32), 0},
+    {30, 'd', AT(u_f64), 0}, {31, 'i', AT(u_i32), 0}, {34, 'U', AT(u_u64), 0}, {35, 'e', AT(u_enum), 0},
+    {36, 'e', AT(u_shade), 0},
     {40, 'f', AT(y_f32), 0}, {41, 'd', AT(y_f64), 0}, {42, 'b', AT(y_i8), 0}, {43, 'B', AT(y_u8), 0},
     {44, 'h', AT(y_i16), 0}, {45, 'H', AT(y_u16), 0}, {46, 'i', AT(y_i32), 0}, {47, 'I', AT(y_u32), 0},
     {48, 'l', AT(y_i64), 0}, {49, 'U', AT(y_u64), 0}, {50, '?', AT(y_bool), 0}, {51, 's', AT(y_str), 0},
     {52, 'y', AT(y_bin), 0}, {53, 'e', AT(y_enum), 0}, {54, 'd', AT(y_arr), 1}, {55, 'i', AT(y_mat), 2},
-    {56, 'd', AT(y_event), 0},
+    {56, 'd', AT(y_event), 0}, {57, 'U', AT(u_u64), 0}, {58, 'e', AT(u_enum), 0}, {59, 'e', AT(u_shade), 0},
+    {61, 'd', AT(y_clocked), 0},
 };
 
 static const Slot *slot(unsigned vr, char type) {
@@ -107,6 +123,8 @@ static size_t slot_count(const State *s, const Slot *sl) { return sl->array == 0
                              size_t nValues) {                                                            \
         Instance *inst = (Instance *)instance;                                                            \
         size_t k = 0;                                                                                     \
+        clobber(inst);                                                                                    \
+        if (inst->mode == INSTANTIATED) return fail(inst, "fmi3Get" #NAME ": not in the instantiated state"); \
         for (size_t i = 0; i < nvr; i++) {                                                                \
             const Slot *sl = slot(vr[i], LETTER);                                                         \
             if (!sl) return fail(inst, "fmi3Get" #NAME ": no such variable of this type");                \
@@ -121,6 +139,7 @@ static size_t slot_count(const State *s, const Slot *sl) { return sl->array == 0
                              const CTYPE values[], size_t nValues) {                                      \
         Instance *inst = (Instance *)instance;                                                            \
         size_t k = 0;                                                                                     \
+        clobber(inst);                                                                                    \
         for (size_t i = 0; i < nvr; i++) {                                                                \
             const Slot *sl = slot(vr[i], LETTER);                                                         \
             if (!sl || sl->vr == 0 || sl->vr >= 40) return fail(inst, "fmi3Set" #NAME ": not a settable variable of this type"); \
@@ -159,6 +178,8 @@ static const Slot *int64_slot(unsigned vr) {
 fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Int64 values[],
                         size_t nValues) {
     Instance *inst = (Instance *)instance;
+    clobber(inst);
+    if (inst->mode == INSTANTIATED) return fail(inst, "fmi3GetInt64: not in the instantiated state");
     if (nvr != nValues) return fail(inst, "fmi3GetInt64: nValues does not match");
     for (size_t i = 0; i < nvr; i++) {
         const Slot *sl = int64_slot(vr[i]);
@@ -171,11 +192,14 @@ fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference vr[], si
 fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Int64 values[],
                         size_t nValues) {
     Instance *inst = (Instance *)instance;
+    clobber(inst);
     if (nvr != nValues) return fail(inst, "fmi3SetInt64: nValues does not match");
     for (size_t i = 0; i < nvr; i++) {
         const Slot *sl = int64_slot(vr[i]);
         if (!sl || sl->vr >= 40) return fail(inst, "fmi3SetInt64: not a settable variable of this type");
-        if (sl->type == 'e' && (values[i] < 1 || values[i] > 3)) return fail(inst, "p_enum must be 1, 2 or 3");
+        if (sl->type == 'e' && (values[i] < 1 || values[i] > (sl->vr == 36 ? 2 : 3))) {
+            return fail(inst, "an enumeration value out of its items");
+        }
         memcpy((char *)&inst->s + sl->offset, &values[i], sizeof(int64_t));
     }
     return fmi3OK;
@@ -184,11 +208,15 @@ fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference vr[], si
 fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3String values[],
                          size_t nValues) {
     Instance *inst = (Instance *)instance;
-    if (nvr != nValues) return fail(inst, "fmi3GetString: nValues does not match");
+    clobber(inst);
+    if (inst->mode == INSTANTIATED) return fail(inst, "fmi3GetString: not in the instantiated state");
+    if (nvr != nValues || nvr > 4) return fail(inst, "fmi3GetString: nValues does not match (at most 4)");
     for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] == 21) values[i] = inst->s.p_str;
-        else if (vr[i] == 51) values[i] = inst->s.y_str;
-        else return fail(inst, "fmi3GetString: no such variable");
+        const char *text = vr[i] == 21 ? inst->s.p_str : vr[i] == 51 ? inst->s.y_str : vr[i] == 32 || vr[i] == 62
+                           ? inst->s.u_str : NULL;
+        if (!text) return fail(inst, "fmi3GetString: no such variable");
+        strcpy(inst->scratch_text[i], text);
+        values[i] = inst->scratch_text[i];
     }
     return fmi3OK;
 }
@@ -196,23 +224,34 @@ fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference vr[], s
 fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3String values[],
                          size_t nValues) {
     Instance *inst = (Instance *)instance;
+    clobber(inst);
     if (nvr != nValues) return fail(inst, "fmi3SetString: nValues does not match");
     for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] != 21) return fail(inst, "fmi3SetString: not a settable string");
-        if (!values[i] || strlen(values[i]) >= MAX_TEXT) return fail(inst, "p_str is too long");
-        strcpy(inst->s.p_str, values[i]);
+        char *target = vr[i] == 21 ? inst->s.p_str : vr[i] == 32 ? inst->s.u_str : NULL;
+        if (!target) return fail(inst, "fmi3SetString: not a settable string");
+        if (!values[i] || strlen(values[i]) >= MAX_TEXT) return fail(inst, "a string is too long");
+        strcpy(target, values[i]);
     }
+    if (inst->mode == STEPPING) outputs(&inst->s);
     return fmi3OK;
 }
 
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, size_t valueSizes[],
                          fmi3Binary values[], size_t nValues) {
     Instance *inst = (Instance *)instance;
-    if (nvr != nValues) return fail(inst, "fmi3GetBinary: nValues does not match");
+    clobber(inst);
+    if (inst->mode == INSTANTIATED) return fail(inst, "fmi3GetBinary: not in the instantiated state");
+    if (nvr != nValues || nvr > 4) return fail(inst, "fmi3GetBinary: nValues does not match (at most 4)");
     for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] == 22) { values[i] = inst->s.p_bin; valueSizes[i] = inst->s.p_bin_size; }
-        else if (vr[i] == 52) { values[i] = inst->s.y_bin; valueSizes[i] = inst->s.y_bin_size; }
+        const uint8_t *bytes;
+        size_t size;
+        if (vr[i] == 22) { bytes = inst->s.p_bin; size = inst->s.p_bin_size; }
+        else if (vr[i] == 52) { bytes = inst->s.y_bin; size = inst->s.y_bin_size; }
+        else if (vr[i] == 33 || vr[i] == 63) { bytes = inst->s.u_bin; size = inst->s.u_bin_size; }
         else return fail(inst, "fmi3GetBinary: no such variable");
+        memcpy(inst->scratch_bytes[i], bytes, size);
+        values[i] = inst->scratch_bytes[i];
+        valueSizes[i] = size;
     }
     return fmi3OK;
 }
@@ -220,13 +259,16 @@ fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], s
 fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                          const size_t valueSizes[], const fmi3Binary values[], size_t nValues) {
     Instance *inst = (Instance *)instance;
+    clobber(inst);
     if (nvr != nValues) return fail(inst, "fmi3SetBinary: nValues does not match");
     for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] != 22) return fail(inst, "fmi3SetBinary: not a settable binary");
-        if (valueSizes[i] > MAX_BYTES) return fail(inst, "p_bin is longer than 64 bytes");
-        memcpy(inst->s.p_bin, values[i], valueSizes[i]);
-        inst->s.p_bin_size = valueSizes[i];
+        uint8_t *target = vr[i] == 22 ? inst->s.p_bin : vr[i] == 33 ? inst->s.u_bin : NULL;
+        if (!target) return fail(inst, "fmi3SetBinary: not a settable binary");
+        if (valueSizes[i] > MAX_BYTES) return fail(inst, "a binary is longer than 64 bytes");
+        memcpy(target, values[i], valueSizes[i]);
+        if (vr[i] == 22) inst->s.p_bin_size = valueSizes[i]; else inst->s.u_bin_size = valueSizes[i];
     }
+    if (inst->mode == STEPPING) outputs(&inst->s);
     return fmi3OK;
 }
 
@@ -248,6 +290,7 @@ static void defaults(State *s) {
     const uint8_t bin[4] = {0x0b, 0xad, 0xca, 0xfe};
     memcpy(s->p_bin, bin, 4); s->p_bin_size = 4;
     s->p_enum = 2; s->event_time = 0.1234; s->discard_after = -1.0; s->min_step = 1e-3;
+    strcpy(s->u_str, "none"); s->u_enum = 1; s->u_shade = 1;
 }
 
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,

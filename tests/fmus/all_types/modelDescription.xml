@@ -13,6 +13,10 @@
       <Item name="Green" value="2"/>
       <Item name="Blue" value="3"/>
     </EnumerationType>
+    <EnumerationType name="Shade">
+      <Item name="Light" value="1"/>
+      <Item name="Dark" value="2"/>
+    </EnumerationType>
   </TypeDefinitions>
   <DefaultExperiment startTime="0" stopTime="1" stepSize="0.01"/>
   <ModelVariables>
@@ -37,6 +41,11 @@
     <Float64 name="min_step" valueReference="26" causality="parameter" variability="fixed" start="0.001" unit="s" description="steps up to this length are never discarded"/>
     <Float64 name="u_f64" valueReference="30" causality="input" variability="continuous" start="0" description="added to y_f64 and y_arr"/>
     <Int32 name="u_i32" valueReference="31" causality="input" variability="discrete" start="0" description="added to y_i32"/>
+    <String name="u_str" valueReference="32" causality="input" variability="discrete" description="echoed by echo_str"><Start value="none"/></String>
+    <Binary name="u_bin" valueReference="33" causality="input" variability="discrete" description="echoed by echo_bin"><Start value=""/></Binary>
+    <UInt64 name="u_u64" valueReference="34" causality="input" variability="discrete" start="0" description="echoed by echo_u64"/>
+    <Enumeration name="u_enum" valueReference="35" declaredType="Colour" causality="input" variability="discrete" start="1" description="echoed by echo_enum"/>
+    <Enumeration name="u_shade" valueReference="36" declaredType="Shade" causality="input" variability="discrete" start="1" description="echoed by echo_shade"/>
     <Float32 name="y_f32" valueReference="40" causality="output" variability="continuous" description="the Float32 output"/>
     <Float64 name="y_f64" valueReference="41" causality="output" variability="continuous" description="the Float64 output"/>
     <Int8 name="y_i8" valueReference="42" causality="output" variability="discrete" description="the Int8 output"/>
@@ -54,6 +63,13 @@
     <Float64 name="y_arr" valueReference="54" causality="output" variability="continuous" description="i t + u_f64, sized by n"><Dimension valueReference="1"/></Float64>
     <Int32 name="y_mat" valueReference="55" causality="output" variability="discrete" description="100 r + c + k, 2 x n"><Dimension start="2"/><Dimension valueReference="1"/></Int32>
     <Float64 name="y_event" valueReference="56" causality="output" variability="discrete" description="crossings of event_time so far"/>
+    <UInt64 name="echo_u64" valueReference="57" causality="output" variability="discrete" description="u_u64"/>
+    <Enumeration name="echo_enum" valueReference="58" declaredType="Colour" causality="output" variability="discrete" description="u_enum"/>
+    <Enumeration name="echo_shade" valueReference="59" declaredType="Shade" causality="output" variability="discrete" description="u_shade"/>
+    <Clock name="tick" valueReference="60" causality="output" variability="discrete" intervalVariability="triggered" description="a clock (event mode only)"/>
+    <Float64 name="y_clocked" valueReference="61" causality="output" variability="discrete" clocks="60" description="k, clocked by tick"/>
+    <String name="echo_str" valueReference="62" causality="output" variability="discrete" description="u_str"/>
+    <Binary name="echo_bin" valueReference="63" causality="output" variability="discrete" description="u_bin"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="40"/>
@@ -73,5 +89,12 @@
     <Output valueReference="54"/>
     <Output valueReference="55"/>
     <Output valueReference="56"/>
+    <Output valueReference="57"/>
+    <Output valueReference="58"/>
+    <Output valueReference="59"/>
+    <Output valueReference="60"/>
+    <Output valueReference="61"/>
+    <Output valueReference="62"/>
+    <Output valueReference="63"/>
   </ModelStructure>
 </fmiModelDescription>
