@@ -37,6 +37,21 @@ def cosim_figures(duration_s: float, repeats: int) -> list[Figure]:
     ]
 
 
+def live_figures(duration_s: float, repeats: int) -> list[Figure]:
+    """A run served live (`--live`, no client connected) against the same run without the server, no log."""
+    from cosim.live import LiveView
+    from cosim.run import run_scenario
+
+    system = tripod_system()
+    with LiveView(system, port=0) as live:
+        served, plain = interleaved(max(repeats, 5), lambda: run_scenario(system, duration_s, log=False,
+                                                                          live=live).wall_s,
+                                    lambda: run_scenario(system, duration_s, log=False).wall_s)
+    return [Figure("co-simulation real-time factor, no log, --live with no client connected",
+                   duration_s / statistics.median(served), duration_s / statistics.median(plain),
+                   "the same run without --live", "x", "ratio >= 0.9")]
+
+
 def long_run_figures() -> list[Figure]:
     """A 3600 s run against a 60 s one, no log: the real-time factor (the metrics are computed as the run goes)."""
     from cosim.run import run_scenario

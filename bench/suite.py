@@ -65,6 +65,8 @@ GROUPS: tuple[Group, ...] = (
     Group("co-simulation", "real-time factor of the tripod walk without and with the default logging; the logging "
                            "cost per logged point",
           lambda s: _module("cosim_figures").cosim_figures(s.duration_s, s.repeats)),
+    Group("live", "a run served to Foxglove live (--live, no client) against the same run without the server",
+          lambda s: _module("cosim_figures").live_figures(s.duration_s, s.repeats)),
     Group("master", "the master's overhead: master steps against the same FMU steps with the inputs replayed",
           lambda s: _module("cosim_figures").overhead_figures(s.repeats)),
     Group("2ms", "the co-simulation at 2 ms physics against the default 1 ms",

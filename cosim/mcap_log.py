@@ -16,16 +16,15 @@ import datetime
 import json
 import platform
 import subprocess
-from collections.abc import Iterable
 from pathlib import Path
 
 import orjson
 from mcap.writer import CompressionType, Writer
 
 from components.errors import LogError, LogExistsError
-from components.hooks import ExtraTopic
-from cosim.channels import EVENT_SCHEMA, EVENTS_CHANNEL, EVENTS_TOPIC, Channel, Sampler, json_schema
-from cosim.master import MasterEvent
+from components.hooks import Attachment
+from cosim.channels import Sampler
+from cosim.publisher import Publisher, ns
 from cosim.system import System
 from cosim.versions import package_version
 
@@ -50,22 +49,15 @@ def git_revision() -> str:
     return revision + ("+dirty" if dirty else "")
 
 
-def ns(time_s: float) -> int:
-    """Seconds to integer nanoseconds (MCAP's log_time)."""
-    return int(round(time_s * 1e9))
-
-
-class McapLog:
+class McapLog(Publisher):
     """Writes one run of a system to `path` (which must not exist: logs are never overwritten)."""
 
     def __init__(self, path: Path, system: System, algorithm: str, step_s: float) -> None:
         config = system.scenario.logging
         self.path = path
-        self.transforms_decimation = config.transforms_decimation
         self._sequence = 0
         self._closed = False
         self._failed = False
-        self._points = 0
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as error:
@@ -85,14 +77,7 @@ class McapLog:
                                   enable_data_crcs=True)
             self._writer.start(profile="", library=f"hexapod-cosim {package_version()}")
             self._metadata(system, algorithm, step_s)
-            wanted = set(config.channels) if config.channels is not None else None
-            self.channels: list[Channel] = [c for resolved in system.components for c in resolved.channels
-                                            if wanted is None or c.group in wanted]
-            self._channel_ids = [self._register(c.topic, c.schema_name, json_schema(c)) for c in self.channels]
-            self._events = (self._register(EVENTS_TOPIC, "hexapod.event", EVENT_SCHEMA)
-                            if wanted is None or EVENTS_CHANNEL in wanted else None)
-            self._streams: list[tuple[int, str, ExtraTopic]] = []
-            self._extras(system, wanted, system.scenario.experiment.start_s)
+            self._publish_topics(system)
         except BaseException:
             self._file.close()
             path.unlink(missing_ok=True)
@@ -117,32 +102,10 @@ class McapLog:
             c.name: json.dumps({"kind": c.kind, "model_identifier": c.model_identifier, "token": c.token,
                                 "fmu": str(c.fmu_path), "start_values": c.start_values}) for c in system.components})
 
-    def _extras(self, system: System, wanted: set[str] | None, start_s: float) -> None:
-        for resolved in system.components:
-            entry = resolved.entry()
-            if entry is None or entry.log_extras is None:
-                continue
-            extras = entry.log_extras(resolved.name, resolved.fmu_path)
-            topics = [t for t in extras.topics if wanted is None or t.channel in wanted]
-            if not topics:
-                continue
-            for attachment in extras.attachments:
-                self._writer.add_attachment(0, 0, attachment.name, attachment.media_type, attachment.data)
-            for topic in topics:
-                channel_id = self._register(topic.topic, topic.schema_name, topic.schema)
-                if topic.once is not None:
-                    self._write(channel_id, start_s, topic.once)
-                if topic.message is not None:
-                    self._streams.append((channel_id, resolved.name, topic))
-
-    def stream_variables(self) -> dict[str, tuple[str, ...]]:
-        """instance -> the variables the extra topics need at each logged point (for the Sampler)."""
-        needed: dict[str, tuple[str, ...]] = {}
-        for _, instance, topic in self._streams:
-            needed[instance] = tuple(dict.fromkeys((*needed.get(instance, ()), *topic.variables)))
-        return needed
-
     # ------------------------------------------------------------------ writing
+
+    def _attach(self, attachment: Attachment) -> None:
+        self._writer.add_attachment(0, 0, attachment.name, attachment.media_type, attachment.data)
 
     def _write(self, channel_id: int, time_s: float, message: object) -> None:
         stamp = ns(time_s)
@@ -154,18 +117,6 @@ class McapLog:
             raise LogError(f"{self.path}: the log cannot be written at t = {time_s:.3f} s ({error.strerror}); it "
                            "holds the run up to its last complete chunk (hexapod analyze reads it)") from None
         self._sequence += 1
-
-    def write_point(self, time_s: float, sampler: Sampler) -> None:
-        """Log one communication point from the sampler's last read: every channel, and the extra
-        topics at every `transforms_decimation`-th point."""
-        for channel_id, channel in zip(self._channel_ids, self.channels, strict=True):
-            self._write(channel_id, time_s, sampler.message(channel))
-        if self._points % self.transforms_decimation == 0:
-            for channel_id, instance, topic in self._streams:
-                message = topic.message(sampler.views(instance), time_s)
-                if message is not None:
-                    self._write(channel_id, time_s, message)
-        self._points += 1
 
     def point_bytes(self, time_s: float, sampler: Sampler) -> float:
         """Uncompressed bytes one logged point adds (its messages' JSON and record headers; the extra topics
@@ -179,12 +130,6 @@ class McapLog:
         extras = (size(m) for _, instance, topic in self._streams
                   if (m := copy.copy(topic.message)(sampler.views(instance), time_s)) is not None)
         return channels + sum(extras) / self.transforms_decimation
-
-    def events(self, events: Iterable[MasterEvent]) -> None:
-        for event in events:
-            if self._events is not None:
-                self._write(self._events, event.time_s, {"kind": event.kind, "component": event.component,
-                                                         "detail": event.detail})
 
     def close(self) -> None:
         """Finish the file (summary, index, footer); safe to call twice."""

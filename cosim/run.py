@@ -16,6 +16,7 @@ from cosim.channels import Sampler
 from cosim.interrupts import StopRequests, deferred_interrupts, exit_code
 from cosim.master import Master, MasterEvent
 from cosim.mcap_log import McapLog
+from cosim.publisher import Publisher
 from cosim.metrics import LiveMetrics
 from cosim.scenario import MAX_COMMUNICATION_STEPS, Experiment
 from cosim.system import System
@@ -140,7 +141,7 @@ class Interrupted(Exception):  # noqa: N818 - a signal, not an error
 def run_scenario(system: System, stop_s: float | None = None, log_path: Path | None = None, log: bool = True,
                  progress: Callable[[float], None] | None = None,
                  controller: Callable[[Master], bool] | None = None, max_log_bytes: float | None = MAX_LOG_BYTES,
-                 on_log_size: Callable[[float], None] | None = None) -> RunResult:
+                 on_log_size: Callable[[float], None] | None = None, live: Publisher | None = None) -> RunResult:
     """Run from the scenario's start to `stop_s` (default: its stop time, moved up to the grid); log to
     `log_path` (default: a new name in logs/) if `log`. `controller(master)` is called at every
     communication point before the step (after it is logged): it may set inputs, and True ends the run there.
@@ -149,7 +150,8 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
 
     The log is finished on every way out, with every master event; Ctrl-C raises Interrupted after
     closing it. Before the first step the log's size is estimated (`on_log_size(bytes)` hears it): past
-    `max_log_bytes` (None: no bound) or the disk's free space the run is refused, and its empty log removed."""
+    `max_log_bytes` (None: no bound) or the disk's free space the run is refused, and its empty log removed.
+    `live` (a LiveView) publishes every logged point and event as the run goes, log or not."""
     stop = stop_on_grid(system.scenario.experiment, stop_s)
     log = log and system.scenario.logging.enabled
     decimation = system.scenario.logging.decimation
@@ -159,9 +161,14 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
         try:
             with deferred_interrupts():
                 writer = open_log(system, master, log_path) if log else None
-            channels = ([c for r in system.components for c in r.channels] if writer
+            sinks = [s for s in (writer, live) if s is not None]
+            channels = ([c for r in system.components for c in r.channels] if sinks
                         else LiveMetrics.channels_needed(system))      # without a log, what the metrics read
-            sampler = Sampler(master.instances, channels, writer.stream_variables() if writer else None)
+            streams: dict[str, tuple[str, ...]] = {}
+            for sink in sinks:
+                for instance, names in sink.stream_variables().items():
+                    streams[instance] = tuple(dict.fromkeys((*streams.get(instance, ()), *names)))
+            sampler = Sampler(master.instances, channels, streams or None)
             if writer:
                 sampler.read()
                 expected = expected_log_bytes(writer.point_bytes(master.time_s, sampler), stop, decimation,
@@ -182,12 +189,12 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
                     if master.step_index % decimation == 0 or at_end:     # the last point always: run = analyze
                         sampler.read()
                         metrics.record(master.time_s)
-                        if writer:
-                            writer.write_point(master.time_s, sampler)
+                        for sink in sinks:
+                            sink.write_point(master.time_s, sampler)
                     if master.events:
                         events += master.events
-                        if writer:
-                            writer.events(master.events)
+                        for sink in sinks:
+                            sink.events(master.events)
                         master.events.clear()
                     if progress and master.step_index % PROGRESS_EVERY_STEPS == 0:
                         progress(master.time_s)

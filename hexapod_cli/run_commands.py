@@ -40,6 +40,10 @@ def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[arg
     run.add_argument("--large-log", action="store_true", help="log even when the log is expected to pass 10 GB "
                                                               "(the size is estimated before the first step)")
     run.add_argument("--no-log", action="store_true", help="do not write a log")
+    run.add_argument("--live", action="store_true", help="serve the run to Foxglove as it goes (WebSocket, the "
+                                                         "log's topics; docs/foxglove.md)")
+    run.add_argument("--port", type=int, default=8765, metavar="P", help="the --live server's port on localhost "
+                                                                         "(default 8765, Foxglove's; 0: any free)")
 
     analyze = commands.add_parser("analyze", help="metrics and plots of one or more run logs",
                                   description="Read MCAP logs: metrics table (a comparison for several logs) "
@@ -76,12 +80,13 @@ def command_run(args: argparse.Namespace) -> int:
                             f"communication grid; the run stops at {stop.stop_s:.10g} s")
     columns = (TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.fields[t]:.2f} / {task.total} s"),
                TimeRemainingColumn())
-    with Progress(*columns, console=console, transient=True) as bar:
+    with _live_view(system, args) as live, Progress(*columns, console=console, transient=True) as bar:
         task = bar.add_task(system.scenario.name, total=stop.stop_s - experiment.start_s, t=0.0)
         try:
             result = run_scenario(system, stop.stop_s, args.out, not args.no_log,
                                   progress=lambda t: bar.update(task, completed=t - experiment.start_s, t=t),
-                                  max_log_bytes=None if args.large_log else MAX_LOG_BYTES, on_log_size=_log_size)
+                                  max_log_bytes=None if args.large_log else MAX_LOG_BYTES, on_log_size=_log_size,
+                                  live=live)
         except Interrupted as interrupt:
             bar.stop()
             where = f"; log closed: {interrupt.log_path}" if interrupt.log_path else ""
@@ -106,6 +111,21 @@ def _system_to_run(path: Path, step_s: float | None, stop_s: float | None, valid
         raise HexapodError("--no-validate is for a bare FMU; in a scenario set validate = false on the component")
     scenario = load_scenario(path)
     return resolve(scenario_variant(scenario, {"experiment.step": step_s}) if step_s is not None else scenario)
+
+
+def _live_view(system, args: argparse.Namespace):  # noqa: ANN001, ANN202 - a System; a context manager
+    """The --live server (closed on every way out), or a null context."""
+    import contextlib
+
+    if not args.live:
+        return contextlib.nullcontext()
+    if not 0 <= args.port <= 65535:
+        raise HexapodError(f"--port {args.port}: a port is 0 to 65535")
+    from cosim.live import LiveView
+
+    live = LiveView(system, port=args.port)
+    error_console.print(f"live view: {live.url} (in Foxglove: Open connection, Foxglove WebSocket)")
+    return live
 
 
 #: From this expected size on, `hexapod run` says how large its log will be before it starts.
