@@ -173,6 +173,9 @@ def _check_connection(index: int, connection: Connection, components: dict[str, 
         if endpoint.variable not in variables:
             raise ScenarioError(path, f"{key}.{side}", _unknown(endpoint.component, endpoint.variable, variables))
         found = variables[endpoint.variable]
+        if endpoint.index is not None and not found.is_array:
+            raise ScenarioError(path, f"{key}.{side}", f"{endpoint}: {found.name} is a scalar; an index picks an "
+                                                        "element of an array")
         if endpoint.index is not None and endpoint.index >= found.count:
             raise ScenarioError(path, f"{key}.{side}", f"{endpoint}: index out of range ({found.name} holds "
                                                         f"{found.count} values)")

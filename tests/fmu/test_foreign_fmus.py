@@ -189,12 +189,26 @@ def test_connections_of_every_type_carry_their_values(all_types_fmu, tmp_path):
     assert a["y_u64"][-1] > 2**63 and b["echo_u64"].dtype == np.uint64
 
 
+def test_an_element_connection_of_an_integer_array_carries_its_type(all_types_fmu, tmp_path):
+    system = _two(all_types_fmu, tmp_path, ("y_mat[4]", "u_i32"))       # y_mat[1][1] = 100 + 1 + k
+    log = read_log(run_scenario(system).log_path)
+    a, b = log.series["/a/outputs"], log.series["/b/outputs"]
+    np.testing.assert_array_equal(b["y_i32"][1:], -2_000_000_000 + a["y_mat"][1:, 1, 1] + np.arange(1, len(b)))
+
+
+def test_a_bound_past_a_floats_precision_is_kept_exact(all_types_fmu):
+    """u_u64's max is 2^64 - 2: as a float it would round to 2^64 and let 2^64 - 1 through."""
+    with pytest.raises(ScenarioError, match="above its maximum 18446744073709551614"):
+        resolve(scenario_variant(scenario_for_fmu(all_types_fmu), {"components.all_types.inputs.u_u64": 2**64 - 1}))
+
+
 @pytest.mark.parametrize("source, target, message", [
     ("y_f64", "u_i32", r"type mismatch: a.y_f64 is Float64, b.u_i32 is Int32 \(a connection joins variables of one "
                        r"type; FMI converts none\)"),
     ("y_enum", "u_shade", r"a.y_enum is an enumeration of \{'Red': 1, 'Green': 2, 'Blue': 3\}, b.u_shade of"),
     ("tick", "u_i32", r"a.tick is Clock; a connection joins variables the importer exchanges outside event mode"),
     ("y_clocked", "u_f64", r"a.y_clocked is a clocked Float64"),
+    ("y_u64[0]", "u_u64", r"a.y_u64\[0\]: y_u64 is a scalar; an index picks an element of an array"),
 ])
 def test_a_connection_joins_one_type_only(all_types_fmu, tmp_path, source, target, message):
     with pytest.raises(ScenarioError, match=message):
@@ -253,6 +267,8 @@ def test_the_importer_leaves_min_and_max_to_the_fmu_and_checks_what_the_type_hol
             fmu.convert("p_f32", np.array([1e39]))
         with pytest.raises(HexapodError, match="does not fit Int8"):
             fmu.set("p_i8", 200)
+        with pytest.raises(HexapodError, match="does not fit Float32"):
+            fmu.set("p_f32", 1e39)                               # a Python float, not through the Float64 path
         fmu.set("u_f64", np.float64(0.5))                         # the scalar fast path
         fmu.do_step_to(0.01)
         assert fmu.get("y_f64") == pytest.approx(2.5 * 0.01 + 0.5) and fmu.get("y_str") == "hello 1"
@@ -295,6 +311,8 @@ def test_the_default_experiment_is_chosen_as_fmpy_chooses_it():
     assert default_experiment(description(SimpleNamespace(startTime=1, stopTime=2, stepSize=0.5), fixed=0.25)) == \
         (1.0, 2.0, 0.25)
     assert on_grid(0.0, 10.0, 0.012) == pytest.approx(10 / 834) and on_grid(0.0, 1.0, 0.01) == 0.01
+    thousand = default_experiment(description(SimpleNamespace(startTime=0, stopTime=10, stepSize=0.01)))
+    assert thousand == (0.0, 10.0, 0.01)                 # exactly 1000 steps: kept (fmpy doubles past 1000)
 
 
 def test_run_a_bare_fmu_as_a_user_types_it(all_types_fmu, tmp_path):
@@ -321,3 +339,14 @@ def test_export_ssp_names_a_type_it_cannot_write(all_types_fmu):
     system = resolve(scenario_variant(scenario_for_fmu(all_types_fmu), {"components.all_types.parameters.p_u64": 5}))
     with pytest.raises(HexapodError, match="all_types.p_u64 is UInt64; this export writes the SSP 1.0 types"):
         ssd_xml(system)
+
+
+def test_configure_again_after_a_reset_resizes_the_arrays(all_types_fmu):
+    from components.fmi3.importer import FmuInstance
+
+    with FmuInstance(all_types_fmu) as fmu:
+        fmu.initialize(0.0)
+        assert fmu.get("y_arr").shape == (3,)
+        fmu.reset()
+        fmu.initialize(0.0, {"n": 5})
+        assert fmu.get("y_arr").shape == (5,) and fmu.get("y_mat").shape == (10,)

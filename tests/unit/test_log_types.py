@@ -32,7 +32,7 @@ def test_typed_fields_keep_their_type_exactly():
 
 
 def test_a_value_its_type_cannot_hold_leaves_the_field_out_not_wrapped():
-    messages = [{"x": 200, "y": "a", "z": "AAA="}, {"x": 300, "y": 3, "z": "not base64!"}]
+    messages = [{"x": 200, "y": "a", "z": "AAA="}, {"x": 300, "y": 3, "z": "QUJD!"}]     # QUJD is base64 of ABC
     _, left_out = _series(messages, {"x": "UInt8", "y": "String", "z": "Binary"})
     assert sorted(left_out) == ["x", "y", "z"]
 

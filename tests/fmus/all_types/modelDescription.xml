@@ -43,7 +43,7 @@
     <Int32 name="u_i32" valueReference="31" causality="input" variability="discrete" start="0" description="added to y_i32"/>
     <String name="u_str" valueReference="32" causality="input" variability="discrete" description="echoed by echo_str"><Start value="none"/></String>
     <Binary name="u_bin" valueReference="33" causality="input" variability="discrete" description="echoed by echo_bin"><Start value=""/></Binary>
-    <UInt64 name="u_u64" valueReference="34" causality="input" variability="discrete" start="0" description="echoed by echo_u64"/>
+    <UInt64 name="u_u64" valueReference="34" causality="input" variability="discrete" start="0" max="18446744073709551614" description="echoed by echo_u64 (max 2^64 - 2: a bound a float cannot hold)"/>
     <Enumeration name="u_enum" valueReference="35" declaredType="Colour" causality="input" variability="discrete" start="1" description="echoed by echo_enum"/>
     <Enumeration name="u_shade" valueReference="36" declaredType="Shade" causality="input" variability="discrete" start="1" description="echoed by echo_shade"/>
     <Float32 name="y_f32" valueReference="40" causality="output" variability="continuous" description="the Float32 output"/>
