@@ -37,7 +37,7 @@ BAD_INPUTS = [
      "components.cpg.parameters.integrator_step: the FMU refused its start values at initialization"),
     ("huge integer", _edit("stop = 1.0", f"stop = {10**400}"), "experiment.stop: "),
     ("Int32 overflow", _edit('fmu = "cpg"', 'fmu = "cpg"\ninputs = { gait = 3000000000 }'),
-     "components.cpg.inputs.gait: gait = 3000000000 does not fit a 32-bit integer"),
+     "components.cpg.inputs.gait: gait = 3000000000 does not fit Int32 (-2147483648 to 2147483647)"),
 ]
 
 
