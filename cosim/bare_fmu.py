@@ -60,7 +60,8 @@ def scenario_for_fmu(fmu_path: Path, step_s: float | None = None, stop_s: float 
     try:
         description = read_description(fmu_path, validate)
     except ImporterError as error:
-        hint = "; if it is known to run despite this, add --no-validate" if validate and "validate" in str(error) else ""
+        hint = ("; if it is known to run despite this, add --no-validate" if validate and "validate" in str(error)
+                else "")
         raise ScenarioError(where, "", str(error).removeprefix(f"{where}: ") + hint) from None
     if description.coSimulation is None:
         raise ScenarioError(where, "", "the FMU has no Co-Simulation interface; hexapod runs FMI 3.0 Co-Simulation "

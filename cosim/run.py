@@ -16,8 +16,8 @@ from cosim.channels import Sampler
 from cosim.interrupts import StopRequests, deferred_interrupts, exit_code
 from cosim.master import Master, MasterEvent
 from cosim.mcap_log import McapLog
-from cosim.publisher import Publisher
 from cosim.metrics import LiveMetrics
+from cosim.publisher import Publisher
 from cosim.scenario import MAX_COMMUNICATION_STEPS, Experiment
 from cosim.system import System
 

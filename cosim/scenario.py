@@ -21,7 +21,6 @@ from typing import Any, Literal
 import tomli_w
 
 from components.errors import ScenarioError
-from components.hooks import StartValue
 
 Algorithm = Literal["jacobi", "gauss-seidel"]
 ALGORITHMS: tuple[str, ...] = ("jacobi", "gauss-seidel")

@@ -13,12 +13,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from components.errors import ImporterError, PresetError, ScenarioError
-from components.fmi3.importer import VariableRef, check_importable, read_description, variable_refs
-from components.fmi3.types import TYPES, UNSUPPORTED_TYPES
+from components.fmi3.importer import VariableRef, check_importable, read_description, unexchangeable, variable_refs
+from components.fmi3.types import TYPES
 from components.fmi3.values import check_range, convert
 from components.registry import COMPONENTS, GENERIC_GROUP, Component, component, component_for_identifier
 from cosim.channels import EVENTS_CHANNEL, Channel, make_channels
 from cosim.scenario import ComponentConfig, Connection, Endpoint, Scenario, Value
+
 
 @dataclass(frozen=True)
 class ResolvedComponent:
@@ -97,9 +98,9 @@ def _check_value(value: Value, info: VariableRef) -> str | None:
     values = value if isinstance(value, list) else [value]
     if len(values) != info.count:
         return f"{info.name} holds {info.count} value(s), got {len(values)}"
-    if info.type not in TYPES:
-        return (f"{info.name} is of type {info.type}, which scenarios cannot set "
-                f"({UNSUPPORTED_TYPES.get(info.type, 'not an FMI 3.0 type')})")
+    reason = unexchangeable(info)
+    if reason:
+        return f"{info.name}: {reason}; scenarios cannot set it"
     for i, v in enumerate(values):
         label = info.name + (f"[{i}]" if info.is_array else "")
         try:
@@ -183,7 +184,7 @@ def _check_connection(index: int, connection: Connection, components: dict[str, 
 
     source, target = info(connection.source, "from"), info(connection.target, "to")
     for endpoint, found in ((connection.source, source), (connection.target, target)):
-        if not _exchangeable(found):
+        if unexchangeable(found):
             raise ScenarioError(path, key, f"{endpoint} is {'a clocked ' + found.type if found.clocked else found.type}"
                                            "; a connection joins variables the importer exchanges outside event "
                                            "mode (every FMI 3.0 type but Clock, not clocked)")
@@ -220,16 +221,11 @@ def _driven_inputs(connections: tuple[Connection, ...], path: str) -> set[tuple[
     return set(driven)
 
 
-def _exchangeable(info: VariableRef) -> bool:
-    """Whether the importer gets and sets it outside event mode (every FMI 3.0 type but Clock, not clocked)."""
-    return info.type in TYPES and not info.clocked
-
-
 def _channel_groups(entry: Component | None, variables: dict[str, VariableRef]) -> dict[str, tuple]:
     """The entry's channel groups, or every output on GENERIC_GROUP for an FMU the registry does not know."""
     if entry is not None:
         return dict(entry.channels)
-    outputs = tuple((v.name, v.name) for v in variables.values() if v.causality == "output" and _exchangeable(v))
+    outputs = tuple((v.name, v.name) for v in variables.values() if v.causality == "output" and not unexchangeable(v))
     return {GENERIC_GROUP: outputs} if outputs else {}
 
 
@@ -273,9 +269,8 @@ def _resolve_component(config: ComponentConfig, scenario: Scenario, warnings: li
                         "description against the FMI 3.0 schema")
     variables = _sized_variables(description, config, path, key)
     for info in variables.values():
-        if info.causality == "output" and not _exchangeable(info):
-            reason = ("it belongs to a clock, read in event mode only" if info.clocked else
-                      UNSUPPORTED_TYPES.get(info.type, "not an FMI 3.0 type"))
+        reason = unexchangeable(info) if info.causality == "output" else None
+        if reason:
             warnings.append(f"{path}: {key}: output {info.name} ({info.type}) is not logged: {reason}")
     identifier = description.coSimulation.modelIdentifier
     entry = component(config.fmu) if config.fmu in COMPONENTS else component_for_identifier(identifier)

@@ -12,8 +12,8 @@ import math
 import shutil
 import tempfile
 import zipfile
-from ctypes import byref
 from collections.abc import Mapping
+from ctypes import byref
 from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree
@@ -55,8 +55,6 @@ class VariableRef:
     max: float | int | None = None
     #: an Enumeration's items, name -> value
     items: dict[str, int] | None = None
-    #: the structural parameters sizing it (one per <Dimension valueReference>), by name
-    dimension_parameters: tuple[str, ...] = ()
     #: it belongs to clocks (FMI 3.0 `clocks` attribute): read and set in event mode only
     clocked: bool = False
 
@@ -126,7 +124,7 @@ def variable_refs(description: ModelDescription,
     by_vr = {v.valueReference: v for v in description.modelVariables}
     refs = {}
     for v in description.modelVariables:
-        shape, parameters = [], []
+        shape = []
         for d in v.dimensions or []:
             if d.start is not None:
                 shape.append(int(d.start))
@@ -140,7 +138,6 @@ def variable_refs(description: ModelDescription,
                 raise ImporterError(f"{v.name}: its size is the structural parameter {source.name}, which has no "
                                     "start value; set it under parameters")
             shape.append(int(value))
-            parameters.append(source.name)
         integer = v.type in TYPES and TYPES[v.type].kind == "integer"
         bound = int if integer else float
         items = ({item.name: int(item.value) for item in v.declaredType.items}
@@ -148,7 +145,7 @@ def variable_refs(description: ModelDescription,
         refs[v.name] = VariableRef(v.name, v.valueReference, v.type, v.causality, v.variability, tuple(shape),
                                    v.unit if v.type in ("Float64", "Float32") else None, v.start, v.description,
                                    bound(v.min) if v.min is not None else None,
-                                   bound(v.max) if v.max is not None else None, items, tuple(parameters),
+                                   bound(v.max) if v.max is not None else None, items,
                                    bool(getattr(v, "clocks", None)))
     return refs
 
@@ -177,16 +174,22 @@ def check_archive(fmu_path: Path) -> None:
                             "is unpacked once per instance and per worker)")
 
 
-def check_exchangeable(ref: VariableRef, instance: str, fmu: Path | str | None = None) -> None:
-    """ImporterError naming the instance (and FMU file), the variable and the feature unless its type can be got
-    and set outside event mode."""
-    where = f"{instance}.{ref.name}" + (f" ({Path(fmu).name})" if fmu else "")
+def unexchangeable(ref: VariableRef) -> str | None:
+    """Why the importer cannot get and set `ref` outside event mode (Clock, an unknown type, a clocked variable),
+    or None if it can."""
     if ref.type not in TYPES:
-        reason = UNSUPPORTED_TYPES.get(ref.type, "FMI 3.0 has no such type")
-        raise ImporterError(f"{where}: {ref.type} variables are not supported ({reason})")
+        return f"{ref.type} variables are not supported ({UNSUPPORTED_TYPES.get(ref.type, 'FMI 3.0 has no such type')})"
     if ref.clocked:
-        raise ImporterError(f"{where}: a clocked variable is not supported (it is read and set in event mode, "
-                            "which this importer does not enter)")
+        return ("a clocked variable is not supported (it is read and set in event mode, which this importer does not "
+                "enter)")
+    return None
+
+
+def check_exchangeable(ref: VariableRef, instance: str, fmu: Path | str | None = None) -> None:
+    """ImporterError naming the instance (and FMU file), the variable and the feature (`unexchangeable`)."""
+    reason = unexchangeable(ref)
+    if reason:
+        raise ImporterError(f"{instance}.{ref.name}" + (f" ({Path(fmu).name})" if fmu else "") + f": {reason}")
 
 
 class FmuInstance:

@@ -22,14 +22,11 @@ from pathlib import Path
 from fmpy.fmi3 import fmi3Boolean, fmi3ValueReference
 
 from components.errors import ImporterError
-from components.fmi3.types import NUMERIC_FUNCTIONS, TYPES
+from components.fmi3.types import TYPES
 
 #: The functions checked when the library is loaded (every FMU steps and every one we run saves state); the
 #: getters and setters of each type are looked up when a variable of that type is first used.
 FUNCTIONS = ("fmi3DoStep", "fmi3GetFMUState", "fmi3SetFMUState")
-#: Every getter and setter this adapter may call.
-VALUE_FUNCTIONS = tuple(f"fmi3{direction}{name}" for direction in ("Get", "Set")
-                        for name in (*NUMERIC_FUNCTIONS, "String", "Binary"))
 
 
 def library_path(unzip_directory: Path | str, model_identifier: str, platform: str) -> Path:

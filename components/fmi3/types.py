@@ -7,13 +7,23 @@ FMU on get, copied by it on set). Clock variables belong to event mode, which th
 
 from __future__ import annotations
 
-import ctypes
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from fmpy.fmi3 import (fmi3Boolean, fmi3Float32, fmi3Float64, fmi3Int8, fmi3Int16, fmi3Int32, fmi3Int64, fmi3UInt8,
-                       fmi3UInt16, fmi3UInt32, fmi3UInt64)
+from fmpy.fmi3 import (
+    fmi3Boolean,
+    fmi3Float32,
+    fmi3Float64,
+    fmi3Int8,
+    fmi3Int16,
+    fmi3Int32,
+    fmi3Int64,
+    fmi3UInt8,
+    fmi3UInt16,
+    fmi3UInt32,
+    fmi3UInt64,
+)
 
 TypeKind = Literal["float", "integer", "boolean", "string", "binary"]
 
@@ -59,19 +69,3 @@ TYPES: dict[str, FmiType] = {t.name: t for t in (
 
 #: The FMI 3.0 types this importer cannot exchange, with the reason given to a user.
 UNSUPPORTED_TYPES = {"Clock": "Clock variables tick in event mode, which this importer does not enter"}
-
-#: The numeric getter/setter suffixes (Enumeration shares Int64's).
-NUMERIC_FUNCTIONS = tuple(dict.fromkeys(t.function for t in TYPES.values() if t.ctype is not None))
-
-
-def fmi_type(name: str) -> FmiType:
-    """The type called `name`; KeyError for Clock and for names FMI 3.0 does not have."""
-    return TYPES[name]
-
-
-def c_array(type_name: str, count: int) -> ctypes.Array:
-    """A zeroed ctypes array of `count` values of a numeric or Boolean type."""
-    ctype = TYPES[type_name].ctype
-    if ctype is None:
-        raise TypeError(f"{type_name} values are not held in a plain C array")
-    return (ctype * count)()

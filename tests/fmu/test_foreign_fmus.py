@@ -69,7 +69,8 @@ def _fmpy_strings(fmu: Path, names: tuple[str, ...], steps: int, step_s: float, 
     arrays = {"y_arr": [], "y_mat": []}
     for k in range(steps + 1):
         if k:      # on the grid t0 + n h, as FMPy's simulate_fmu and our master step
-            slave.doStep(currentCommunicationPoint=(k - 1) * step_s, communicationStepSize=k * step_s - (k - 1) * step_s)
+            slave.doStep(currentCommunicationPoint=(k - 1) * step_s,
+                         communicationStepSize=k * step_s - (k - 1) * step_s)
         for name in names:
             getter = slave.getString if refs[name].type == "String" else slave.getBinary
             found[name].append(getter([refs[name].valueReference])[0])
