@@ -55,6 +55,16 @@ def _serve(connection: Connection, scenario: Scenario, scratch: str, stop_s: flo
             connection.send((index, None, _as_error(error, f"grid point {values}")))
 
 
+def _last_word(connection: Connection) -> HexapodError | None:
+    """The error a worker sent before it ended (why it could not start), if one is still in its pipe."""
+    try:
+        if connection.poll(0):
+            return connection.recv()[2]
+    except (EOFError, OSError):
+        pass
+    return None
+
+
 class _Workers:
     """The running workers: their processes and pipes, and which point each one runs."""
 
@@ -76,9 +86,10 @@ class _Workers:
         task = pending.pop() if pending else None
         try:
             connection.send(task)
-        except OSError:                    # its pipe is gone: the worker died between two points
+        except OSError:                    # its pipe is gone: it could not start, or died between two points
             self.processes[connection].join(1.0)
-            raise HexapodError(f"a sweep worker died (exit code {self.processes[connection].exitcode})") from None
+            raise _last_word(connection) or HexapodError(
+                f"a sweep worker died (exit code {self.processes[connection].exitcode})") from None
         if task is not None:
             self.running[connection] = task[0]
 

@@ -111,10 +111,27 @@ def test_a_worker_takes_no_signal_and_blocks_none(fake_points, monkeypatch):
     assert signal.pthread_sigmask(signal.SIG_BLOCK, []) == set()          # nor is anything left blocked here
 
 
-def test_a_worker_that_cannot_start_names_why(fake_points, monkeypatch):
-    def broken(scenario: object, scratch: str) -> None:
-        raise OSError("no FMU here")
+def _broken(scenario: object, scratch: str) -> None:
+    raise OSError("no FMU here")
 
-    monkeypatch.setattr(sweep_pool, "init_worker", broken)
+
+def test_a_worker_that_cannot_start_names_why(fake_points, monkeypatch):
+    monkeypatch.setattr(sweep_pool, "init_worker", _broken)
+    with pytest.raises(HexapodError, match="a sweep worker could not start: OSError: no FMU here"):
+        _run(lambda i, result: None)
+
+
+def test_a_worker_that_ended_before_its_first_point_still_names_why(fake_points, monkeypatch):
+    """The race the test above hit one run in three: the worker sends why it cannot start and exits before the
+    parent hands it a point, whose send then fails on the closed pipe. Here the workers have always exited first."""
+    monkeypatch.setattr(sweep_pool, "init_worker", _broken)
+    started = sweep_pool._Workers.__init__
+
+    def started_and_ended(self: sweep_pool._Workers, *args: object) -> None:
+        started(self, *args)
+        for process in self.processes.values():
+            process.join(30)
+
+    monkeypatch.setattr(sweep_pool._Workers, "__init__", started_and_ended)
     with pytest.raises(HexapodError, match="a sweep worker could not start: OSError: no FMU here"):
         _run(lambda i, result: None)
