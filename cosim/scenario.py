@@ -255,16 +255,18 @@ def non_finite_keys(data: Any, key_path: str = "") -> str | None:
 
 
 def parse_endpoint(text: str, table: TomlTable, key: str) -> Endpoint:
-    """'component.variable' or 'component.variable[i]'."""
+    """'component.variable' or 'component.variable[i]'. The variable is everything after the first dot, so FMI
+    names such as `body.frame_a.r` or `der(x)` work; resolve reads `x[1]` as the scalar variable named `x[1]` when
+    the FMU has that and no array `x` (a scalarised FMU's naming)."""
     component, dot, rest = text.partition(".")
     index: int | None = None
     variable = rest
     if rest.endswith("]") and "[" in rest:
-        variable, _, number = rest[:-1].partition("[")
+        variable, _, number = rest[:-1].rpartition("[")
         if not _INDEX.match(number):
             raise table.error(key, f"'{text}': the index must be a non-negative integer (digits 0-9)")
         index = int(number)
-    if not dot or not component or not variable.isidentifier() or not variable.isascii():
+    if not dot or not component or not variable or not variable.isprintable():
         raise table.error(key, f"'{text}' is not of the form component.variable or component.variable[i]")
     return Endpoint(component, variable, index)
 

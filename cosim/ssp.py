@@ -20,6 +20,7 @@ import numpy as np
 from components.errors import HexapodError
 from cosim.files import partial_path, place, refuse_existing
 from cosim.scenario import Connection, Endpoint
+from cosim.ssp_import import COMPONENT_ANNOTATION, EXPERIMENT_ANNOTATION, LOGGING_ANNOTATION, check_schema
 from cosim.system import ResolvedComponent, System
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -112,6 +113,10 @@ def ssd_xml(system: System) -> str:
             ET.SubElement(connector, f"{{{SSC}}}{_ssc_type(component.name, info)}",
                           {"unit": info.unit} if info.unit else {})
         bindings = ET.SubElement(element, f"{{{SSD}}}ParameterBindings")
+        if component.kind is not None:        # the importer's way back to the array FMU (cosim/ssp_import.py)
+            annotation = ET.SubElement(ET.SubElement(element, f"{{{SSD}}}Annotations"), f"{{{SSC}}}Annotation",
+                                       {"type": COMPONENT_ANNOTATION})
+            ET.SubElement(annotation, "Component", {"registry": component.kind, "token": component.token})
         values = ET.SubElement(ET.SubElement(bindings, f"{{{SSD}}}ParameterBinding"), f"{{{SSD}}}ParameterValues")
         parameter_set = ET.SubElement(values, f"{{{SSV}}}ParameterSet", {"version": "1.0", "name": PARAMETER_SET})
         parameters = ET.SubElement(parameter_set, f"{{{SSV}}}Parameters")
@@ -128,11 +133,22 @@ def ssd_xml(system: System) -> str:
     experiment = ET.SubElement(root, f"{{{SSD}}}DefaultExperiment", {
         "startTime": repr(scenario.experiment.start_s), "stopTime": repr(scenario.experiment.stop_s)})
     annotations = ET.SubElement(experiment, f"{{{SSD}}}Annotations")
-    annotation = ET.SubElement(annotations, f"{{{SSC}}}Annotation", {"type": "org.hexapod-cosim.experiment"})
+    annotation = ET.SubElement(annotations, f"{{{SSC}}}Annotation", {"type": EXPERIMENT_ANNOTATION})
     ET.SubElement(annotation, "Experiment", {"stepSize": repr(scenario.experiment.step_s),
-                                             "algorithm": scenario.experiment.algorithm})
+                                             "algorithm": scenario.experiment.algorithm,
+                                             "maxStepHalvings": str(scenario.experiment.max_step_halvings),
+                                             "seed": str(scenario.seed)})
+    logging = scenario.logging
+    annotation = ET.SubElement(annotations, f"{{{SSC}}}Annotation", {"type": LOGGING_ANNOTATION})
+    node = ET.SubElement(annotation, "Logging", {
+        "decimation": str(logging.decimation), "transformsDecimation": str(logging.transforms_decimation),
+        "compression": logging.compression, "channels": "all" if logging.channels is None else "listed"})
+    for channel in logging.channels or ():
+        ET.SubElement(node, "Channel", {"name": channel})
     ET.indent(root)
-    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    text = '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    check_schema(text.encode(), "SystemStructureDescription.xsd", f"the SSD written for {scenario.name}")
+    return text
 
 
 def export_ssp(system: System, out: Path, overwrite: bool = False) -> Path:

@@ -165,6 +165,16 @@ def _start_values(config: ComponentConfig, variables: dict[str, VariableRef], sc
     return values
 
 
+def _named(endpoint: Endpoint, components: dict[str, ResolvedComponent]) -> Endpoint:
+    """`x[1]` as the scalar variable named `x[1]` when the FMU has that and no variable `x` (scalarised FMUs, FMI
+    2.0-style names); else as given."""
+    resolved = components.get(endpoint.component)
+    if endpoint.index is None or resolved is None or endpoint.variable in resolved.variables:
+        return endpoint
+    scalar = f"{endpoint.variable}[{endpoint.index}]"
+    return Endpoint(endpoint.component, scalar) if scalar in resolved.variables else endpoint
+
+
 def _check_connection(index: int, connection: Connection, components: dict[str, ResolvedComponent],
                       path: str) -> None:
     key = f"connections[{index}]"
@@ -221,6 +231,13 @@ def _driven_inputs(connections: tuple[Connection, ...], path: str) -> set[tuple[
     return set(driven)
 
 
+def _has_interface(entry: Component, variables: dict[str, VariableRef]) -> bool:
+    """Whether the FMU has every variable the entry's log channels read, with an array's shape where one is
+    expected (the registry's own FMU does; its scalar-interface build, `q[0]` ... `q[17]`, does not)."""
+    named = {variable for fields in entry.channels.values() for _, variable in fields}
+    return all(name in variables for name in named)
+
+
 def _channel_groups(entry: Component | None, variables: dict[str, VariableRef]) -> dict[str, tuple]:
     """The entry's channel groups, or every output on GENERIC_GROUP for an FMU the registry does not know."""
     if entry is not None:
@@ -274,6 +291,11 @@ def _resolve_component(config: ComponentConfig, scenario: Scenario, warnings: li
             warnings.append(f"{path}: {key}: output {info.name} ({info.type}) is not logged: {reason}")
     identifier = description.coSimulation.modelIdentifier
     entry = component(config.fmu) if config.fmu in COMPONENTS else component_for_identifier(identifier)
+    if entry is not None and config.fmu not in COMPONENTS and not _has_interface(entry, variables):
+        warnings.append(f"{path}: {key}: {fmu_path.name} has the model identifier of the '{entry.name}' component "
+                        "but not its variables (a scalar-interface build?); it runs as an FMU the registry does "
+                        "not know, every output logged")
+        entry = None
     channels = make_channels(config.name, _channel_groups(entry, variables), variables)
     cs = description.coSimulation
     return ResolvedComponent(config.name, fmu_path, identifier, variables, bool(cs.canGetAndSetFMUstate),
@@ -304,9 +326,11 @@ def resolve(scenario: Scenario) -> System:
     path = str(scenario.path)
     warnings: list[str] = []
     components = {config.name: _resolve_component(config, scenario, warnings) for config in scenario.components}
-    for i, connection in enumerate(scenario.connections):
+    connections = tuple(Connection(_named(c.source, components), _named(c.target, components))
+                        for c in scenario.connections)
+    for i, connection in enumerate(connections):
         _check_connection(i, connection, components, path)
-    driven = _driven_inputs(scenario.connections, path)
+    driven = _driven_inputs(connections, path)
     for resolved in components.values():
         entry = resolved.entry()
         optional = entry.optional_inputs if entry else ()
@@ -318,7 +342,7 @@ def resolve(scenario: Scenario) -> System:
                                 "value sets; it keeps its start value")
     names = _channel_names(components)
     _check_logging(scenario, names)
-    return System(scenario, tuple(components.values()), scenario.connections, tuple(warnings), names)
+    return System(scenario, tuple(components.values()), connections, tuple(warnings), names)
 
 
 def load_system(path: Path | str) -> System:

@@ -27,13 +27,17 @@ def add_parsers(commands: argparse._SubParsersAction) -> dict[str, Callable[[arg
     run = commands.add_parser("run", help="run a scenario file or a bare FMU (progress, summary table, MCAP log)",
                               description="Run a scenario: co-simulate its FMUs, log to MCAP, print a summary. "
                                           "A bare FMU (MODEL.fmu) runs alone with its default experiment, as "
-                                          "`fmpy simulate` runs it, every output logged.")
-    run.add_argument("scenario", type=Path, help="scenario file (scenarios/*.toml) or an FMI 3.0 FMU (MODEL.fmu)")
+                                          "`fmpy simulate` runs it, every output logged; an SSP 1.0 system "
+                                          "(SYSTEM.ssp, an unpacked SSP folder or an .ssd) runs as the scenario "
+                                          "its SystemStructure.ssd describes.")
+    run.add_argument("scenario", type=Path, help="scenario file (scenarios/*.toml), an FMI 3.0 FMU (MODEL.fmu) or "
+                                                      "an SSP 1.0 system (SYSTEM.ssp)")
     run.add_argument("--stop-time", type=float, metavar="S", help="stop here instead of the scenario's stop time")
     run.add_argument("--step", type=float, metavar="H", help="communication step instead of the scenario's or "
                                                              "the FMU's default")
-    run.add_argument("--no-validate", action="store_true", help="a bare FMU: run it without checking its model "
-                                                                "description against the FMI 3.0 schema")
+    run.add_argument("--no-validate", action="store_true", help="a bare FMU or an SSP: run it without checking "
+                                                                "its model descriptions (and SSD, SSV files) "
+                                                                "against the FMI 3.0 (SSP 1.0) schemas")
     run.add_argument("--out", type=Path, metavar="LOG", help="log file (default logs/<scenario>-<time>.mcap)")
     run.add_argument("--json", type=Path, metavar="SUMMARY", help="also write the summary as JSON")
     run.add_argument("--force", action="store_true", help="overwrite an existing --json file")
@@ -107,8 +111,13 @@ def _system_to_run(path: Path, step_s: float | None, stop_s: float | None, valid
 
     if path.suffix.lower() == ".fmu":
         return resolve(scenario_for_fmu(path, step_s, stop_s, validate))
+    if path.suffix.lower() in (".ssp", ".ssd") or (path / "SystemStructure.ssd").is_file():
+        from cosim.ssp_import import system_for_ssp
+
+        return system_for_ssp(path, step_s, stop_s, validate)
     if not validate:
-        raise HexapodError("--no-validate is for a bare FMU; in a scenario set validate = false on the component")
+        raise HexapodError("--no-validate is for a bare FMU or an SSP; in a scenario set validate = false on the "
+                           "component")
     scenario = load_scenario(path)
     return resolve(scenario_variant(scenario, {"experiment.step": step_s}) if step_s is not None else scenario)
 

@@ -65,3 +65,99 @@ def test_scalar_interface_fmus_are_valid(exported, tmp_path):
             archive.extract(f"resources/{name}.fmu", tmp_path)
             path = tmp_path / "resources" / f"{name}.fmu"
             assert validate_fmu(str(path)) == [], name
+
+
+def _messages(path: Path) -> dict[str, list[tuple[int, bytes]]]:
+    from mcap.reader import make_reader
+
+    topics: dict[str, list[tuple[int, bytes]]] = {}
+    with open(path, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages():
+            topics.setdefault(channel.topic, []).append((message.log_time, message.data))
+    return topics
+
+
+@pytest.mark.slow
+def test_our_export_imported_gives_the_scenarios_log(exported, tmp_path):
+    from cosim.run import run_scenario
+    from cosim.ssp_import import system_for_ssp
+
+    imported = system_for_ssp(exported)
+    assert [c.kind for c in imported.components] == ["cpg", "robot"]      # the registry's array FMUs again
+    assert [str(c.source) for c in imported.connections] == ["cpg.q_ref"]  # 18 element connections, merged
+    theirs = run_scenario(imported, 1.0, tmp_path / "ssp.mcap").log_path
+    ours = run_scenario(resolve(load_scenario(ROOT / "scenarios" / "tripod_flat.toml")), 1.0,
+                        tmp_path / "toml.mcap").log_path
+    a, b = _messages(theirs), _messages(ours)
+    assert sorted(a) == sorted(b) and len(b) >= 8
+    for topic in b:
+        assert a[topic] == b[topic], topic                                   # every message, bit for bit
+
+
+def _with_ssd(exported: Path, out: Path, edit) -> Path:  # noqa: ANN001 - str -> str
+    with zipfile.ZipFile(exported) as source, zipfile.ZipFile(out, "w") as target:
+        for item in source.infolist():
+            data = source.read(item.filename)
+            target.writestr(item, edit(data.decode()) if item.filename == "SystemStructure.ssd" else data)
+    return out
+
+
+@pytest.mark.slow
+def test_an_export_from_another_build_runs_the_archives_scalar_fmus(exported, tmp_path):
+    import re
+
+    from cosim.log_reader import read_log
+    from cosim.run import run_scenario
+    from cosim.ssp_import import system_for_ssp
+
+    stale = _with_ssd(exported, tmp_path / "stale.ssp", lambda ssd: re.sub(r'token="[^"]*"', 'token="other"', ssd))
+    imported = system_for_ssp(stale)
+    assert [c.kind for c in imported.components] == [None, None]
+    assert sum("scalar-interface build" in w for w in imported.warnings) == 2
+    assert any("list of log channels is not used" in w for w in imported.warnings)
+    assert len(imported.connections) == 18                                 # q_ref[i] are scalar variables here
+    theirs = read_log(run_scenario(imported, 0.5, tmp_path / "ssp.mcap").log_path).series["/robot/outputs"]
+    system = resolve(load_scenario(ROOT / "scenarios" / "tripod_flat.toml"))
+    ours = read_log(run_scenario(system, 0.5, tmp_path / "toml.mcap").log_path).series["/robot/joints"]
+    np.testing.assert_array_equal(theirs.times_s, ours.times_s)
+    scalar = np.stack([theirs[f"q[{i}]"] for i in range(18)], axis=1)
+    np.testing.assert_array_equal(scalar, ours["q"])                       # same C code: the same numbers
+
+
+@pytest.mark.slow
+def test_a_partly_bound_array_is_refused_by_name(exported, tmp_path):
+    from components.errors import ScenarioError
+    from cosim.ssp_import import system_for_ssp
+
+    def drop(ssd: str) -> str:
+        start = ssd.index('<ssv:Parameter name="base_position_start[2]">')
+        return ssd[:start] + ssd[ssd.index("</ssv:Parameter>", start) + len("</ssv:Parameter>"):]
+
+    with pytest.raises(ScenarioError, match="robot: the parameters bind 2 of the 3 elements of base_position_start; "
+                                            "this importer sets whole arrays"):
+        system_for_ssp(_with_ssd(exported, tmp_path / "part.ssp", drop))
+
+
+@pytest.mark.slow
+def test_the_exported_ssd_validates_against_the_ssp_schema(exported):
+    from cosim.ssp_import import check_schema
+
+    with zipfile.ZipFile(exported) as archive:
+        check_schema(archive.read("SystemStructure.ssd"), "SystemStructureDescription.xsd", "the export")
+
+
+@pytest.mark.slow
+def test_a_scalar_interface_build_runs_bare_as_an_fmu_the_registry_does_not_know(exported, tmp_path):
+    """Its model identifier is the registry's 'cpg', its variables are not (q_ref[0] ... q_ref[17]): it used to
+    end in an internal error (KeyError) looking for the registry's channels."""
+    from cosim.bare_fmu import scenario_for_fmu
+    from cosim.log_reader import read_log
+    from cosim.run import run_scenario
+
+    with zipfile.ZipFile(exported) as archive:
+        archive.extract("resources/cpg.fmu", tmp_path)
+    system = resolve(scenario_for_fmu(tmp_path / "resources" / "cpg.fmu", stop_s=0.1))
+    assert system.components[0].kind is None and "scalar-interface build" in system.warnings[0]
+    log = read_log(run_scenario(system, log_path=tmp_path / "cpg.mcap").log_path)
+    outputs = log.series["/cpg/outputs"]
+    assert len(outputs.times_s) > 1 and outputs["q_ref[17]"].shape == outputs.times_s.shape

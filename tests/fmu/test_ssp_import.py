@@ -1,0 +1,283 @@
+"""SSP import (`hexapod run SYSTEM.ssp`, cosim/ssp_import.py) on SSPs written by hand to the SSP 1.0 schema in the
+layouts other tools write: OMSimulator's (FMUs as resources/0001_<name>.fmu, a system-level SSV file with
+`Element.variable` names, its FixedStepMaster annotation for the step) and a plain one (inline parameter sets, a
+prefixed binding, units). The FMUs are tests/fmus/all_types, whose outputs are closed forms of their parameters and
+inputs (all_types.c), so each expected value below follows from the FMU's equations, not from our master."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from components.errors import ScenarioError
+from cosim.log_reader import read_log
+from cosim.run import run_scenario
+from cosim.ssp_import import check_schema, scenario_for_ssp, system_for_ssp
+from tests.fmus import all_types
+
+HEADER = ('<?xml version="1.0" encoding="UTF-8"?>\n'
+          '<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
+          'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+          'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+          'xmlns:oms="https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd" '
+          'name="{name}" version="1.0" generationTool="written by hand to the SSP 1.0 schema">\n')
+
+#: OMSimulator's layout. "Source 1" is not an identifier; its p_f64 is bound inline (4.25) and again by the system
+#: (8.5, which wins: higher levels take precedence); B's p_i32 is bound by two system-level SSVs (the later wins).
+OMS_SSD = HEADER + """
+  <ssd:System name="root" description="two all_types FMUs, one feeding the other">
+    <ssd:ParameterBindings>
+      <ssd:ParameterBinding source="resources/root.ssv"/>
+      <ssd:ParameterBinding source="resources/b.ssv" prefix="B."/>
+    </ssd:ParameterBindings>
+    <ssd:Elements>
+      <ssd:Component name="Source 1" type="application/x-fmu-sharedlibrary" source="resources/0001_all_types.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="y_i32" kind="output"><ssc:Integer/></ssd:Connector>
+          <ssd:Connector name="y_str" kind="output"><ssc:String/></ssd:Connector>
+          <ssd:Connector name="y_bin" kind="output"><ssc:Binary/></ssd:Connector>
+          <ssd:Connector name="y_enum" kind="output"><ssc:Enumeration name="Colour"/></ssd:Connector>
+          <ssd:Connector name="y_arr[2]" kind="output"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="event_time" kind="parameter"><ssc:Real unit="ms_as_s"/></ssd:Connector>
+        </ssd:Connectors>
+        <ssd:ParameterBindings>
+          <ssd:ParameterBinding>
+            <ssd:ParameterValues>
+              <ssv:ParameterSet version="1.0" name="inline">
+                <ssv:Parameters>
+                  <ssv:Parameter name="p_f64"><ssv:Real value="4.25"/></ssv:Parameter>
+                  <ssv:Parameter name="n"><ssv:Integer value="5"/></ssv:Parameter>
+                  <ssv:Parameter name="p_str"><ssv:String value="from the SSD"/></ssv:Parameter>
+                  <ssv:Parameter name="p_bin"><ssv:Binary value="DEADBEEF"/></ssv:Parameter>
+                  <ssv:Parameter name="p_enum"><ssv:Enumeration value="Blue"/></ssv:Parameter>
+                  <ssv:Parameter name="event_time"><ssv:Real value="0.05" unit="s"/></ssv:Parameter>
+                  <ssv:Parameter name="not_a_variable"><ssv:Real value="1"/></ssv:Parameter>
+                </ssv:Parameters>
+              </ssv:ParameterSet>
+            </ssd:ParameterValues>
+          </ssd:ParameterBinding>
+        </ssd:ParameterBindings>
+      </ssd:Component>
+      <ssd:Component name="B" type="application/x-fmu-sharedlibrary" source="resources/0002_all_types.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="u_f64" kind="input"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="u_i32" kind="input"><ssc:Integer/></ssd:Connector>
+          <ssd:Connector name="u_str" kind="input"><ssc:String/></ssd:Connector>
+        </ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>
+      <ssd:Connection startElement="Source 1" startConnector="y_arr[2]" endElement="B" endConnector="u_f64"/>
+      <ssd:Connection startElement="B" startConnector="u_i32" endElement="Source 1" endConnector="y_i32"/>
+      <ssd:Connection startElement="Source 1" startConnector="y_str" endElement="B" endConnector="u_str"/>
+      <ssd:Connection startElement="Source 1" startConnector="y_bin" endElement="B" endConnector="u_bin"/>
+      <ssd:Connection startElement="Source 1" startConnector="y_enum" endElement="B" endConnector="u_enum"/>
+    </ssd:Connections>
+  </ssd:System>
+  <ssd:Units>
+    <ssc:Unit name="ms_as_s"><ssc:BaseUnit s="1"/></ssc:Unit>
+  </ssd:Units>
+  <ssd:DefaultExperiment startTime="0" stopTime="0.2">
+    <ssd:Annotations>
+      <ssc:Annotation type="org.openmodelica">
+        <oms:Annotations><oms:SimulationInformation><oms:FixedStepMaster description="oms-ma" stepSize="0.02"/>
+        </oms:SimulationInformation></oms:Annotations>
+      </ssc:Annotation>
+    </ssd:Annotations>
+  </ssd:DefaultExperiment>
+</ssd:SystemStructureDescription>
+"""
+
+SSV = """<?xml version="1.0" encoding="UTF-8"?>
+<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" version="1.0" name="{name}">
+  <ssv:Parameters>
+{parameters}
+  </ssv:Parameters>
+</ssv:ParameterSet>
+"""
+
+
+def _parameters(**values: tuple[str, str]) -> str:
+    return "\n".join(f'    <ssv:Parameter name="{name}"><ssv:{kind} value="{value}"/></ssv:Parameter>'
+                     for name, (kind, value) in values.items())
+
+
+ROOT_SSV = SSV.format(name="root", parameters=_parameters(**{"Source 1.p_f64": ("Real", "8.5"),
+                                                             "B.p_i32": ("Integer", "7"),
+                                                             "Nobody.p_f64": ("Real", "1")}))
+B_SSV = SSV.format(name="b", parameters=_parameters(p_i32=("Integer", "1000"), p_f64=("Real", "0.5")))
+
+
+@pytest.fixture(scope="module")
+def all_types_fmu(tmp_path_factory) -> Path:
+    return all_types.build(tmp_path_factory.mktemp("all_types"))
+
+
+def _archive(path: Path, ssd: str, fmu: Path, files: dict[str, str] | None = None,
+             fmus: tuple[str, ...] = ("resources/0001_all_types.fmu", "resources/0002_all_types.fmu")) -> Path:
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("SystemStructure.ssd", ssd)
+        for name in fmus:
+            archive.write(fmu, name)
+        for name, text in (files or {}).items():
+            archive.writestr(name, text)
+    return path
+
+
+@pytest.fixture
+def oms_ssp(all_types_fmu, tmp_path) -> Path:
+    return _archive(tmp_path / "two echoes.ssp", OMS_SSD.format(name="two echoes"), all_types_fmu,
+                    {"resources/root.ssv": ROOT_SSV, "resources/b.ssv": B_SSV})
+
+
+def test_an_omsimulator_style_ssp_runs_as_its_fmus_equations_say(oms_ssp, tmp_path):
+    system = system_for_ssp(oms_ssp)
+    experiment = system.scenario.experiment
+    assert (experiment.start_s, experiment.stop_s, experiment.step_s) == (0.0, 0.2, 0.02)   # OMSimulator's step
+    warnings = "\n".join(system.warnings)
+    assert "'not_a_variable' matches no variable" in warnings and "'Nobody.p_f64' names no component" in warnings
+    assert "'Source 1' is 'Source_1' here" in warnings
+    log = read_log(run_scenario(system, log_path=tmp_path / "run.mcap").log_path)
+    a, b = log.series["/Source_1/outputs"], log.series["/B/outputs"]
+    t, k = a.times_s, np.arange(len(a.times_s))
+    np.testing.assert_allclose(t, 0.02 * k, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(a["y_f64"], 8.5 * a.times_s)           # the system's p_f64 over the component's
+    assert a["y_arr"].shape == (11, 5)                                    # n = 5 from the inline set
+    np.testing.assert_array_equal(a["y_arr"][:, 2], 2 * a.times_s)
+    np.testing.assert_array_equal(b["y_f64"][1:], 0.5 * b.times_s[1:] + a["y_arr"][1:, 2])   # B.p_f64 from b.ssv
+    # B.p_i32: root.ssv says 7, the later b.ssv 1000; Source 1's y_i32 = p_i32 (its start) + 0 + k
+    np.testing.assert_array_equal(b["y_i32"][1:], 1000 + a["y_i32"][1:] + k[1:])
+    assert list(b["echo_str"][1:]) == [f"from the SSD {i}" for i in k[1:]] == list(a["y_str"][1:])
+    assert bytes(a["y_bin"][0])[:4] == bytes.fromhex("DEADBEEF") and list(b["echo_bin"][1:]) == list(a["y_bin"][1:])
+    assert list(b["echo_enum"][1:]) == list(a["y_enum"][1:]) and a["y_enum"][0] == 3       # p_enum = Blue = 3
+    assert a["y_event"][-1] == 1                                          # event_time 0.05 s was crossed once
+
+
+def test_an_unpacked_folder_and_a_bare_ssd_run_the_same(oms_ssp, tmp_path):
+    folder = tmp_path / "unpacked"
+    with zipfile.ZipFile(oms_ssp) as archive:
+        archive.extractall(folder)
+    archive_run = read_log(run_scenario(system_for_ssp(oms_ssp), log_path=tmp_path / "a.mcap").log_path)
+    for source in (folder, folder / "SystemStructure.ssd"):
+        other = read_log(run_scenario(system_for_ssp(source), log_path=tmp_path / f"{source.name}.mcap").log_path)
+        for topic in ("/Source_1/outputs", "/B/outputs"):
+            for name in ("y_f64", "y_i32", "echo_str"):
+                assert list(other.series[topic][name]) == list(archive_run.series[topic][name]), (source, topic, name)
+
+
+def test_the_step_comes_from_the_fmus_without_an_annotation_and_from_the_command_line(oms_ssp, all_types_fmu,
+                                                                                        tmp_path):
+    plain = OMS_SSD.format(name="plain").replace('<oms:FixedStepMaster description="oms-ma" stepSize="0.02"/>', "")
+    path = _archive(tmp_path / "plain.ssp", plain, all_types_fmu, {"resources/root.ssv": ROOT_SSV,
+                                                                    "resources/b.ssv": B_SSV})
+    assert scenario_for_ssp(path)[0].experiment.step_s == 0.01          # all_types' DefaultExperiment stepSize
+    scenario = scenario_for_ssp(oms_ssp, step_s=0.05, stop_s=0.12)[0]
+    assert (scenario.experiment.step_s, scenario.experiment.stop_s) == (0.05, pytest.approx(0.15))  # up to the grid
+
+
+def _broken(ssd: str, old: str, new: str) -> str:
+    assert old in ssd, old
+    return ssd.replace(old, new, 1)
+
+
+BASE = OMS_SSD.format(name="broken")
+SOURCE_1 = ('<ssd:Component name="Source 1" type="application/x-fmu-sharedlibrary" '
+            'source="resources/0001_all_types.fmu">')
+FIRST_CONNECTION = ('<ssd:Connection startElement="Source 1" startConnector="y_arr[2]" endElement="B" '
+                    'endConnector="u_f64"/>')
+CASES = {
+    "schema": (_broken(BASE, '<ssd:Component name="B" ', '<ssd:Component '),
+               "does not validate against the SSP 1.0 schema (SystemStructureDescription.xsd): line"),
+    "nested system": (_broken(BASE, "</ssd:Elements>", '<ssd:System name="inner"/></ssd:Elements>'),
+                      "nested systems (ssd:System inside ssd:Elements) (inner): not supported"),
+    "signal dictionary": (_broken(BASE, "</ssd:Elements>", '<ssd:SignalDictionaryReference name="bus" '
+                                                           'dictionary="d"/></ssd:Elements>'), "signal dictionaries"),
+    "parameter mapping": (_broken(BASE, '<ssd:ParameterBinding source="resources/b.ssv" prefix="B."/>',
+                                  '<ssd:ParameterBinding source="resources/b.ssv" prefix="B."><ssd:ParameterMapping '
+                                  'source="m.ssm"/></ssd:ParameterBinding>'), "parameter mappings"),
+    "transformation": (_broken(BASE, FIRST_CONNECTION, FIRST_CONNECTION[:-2] + '><ssc:LinearTransformation '
+                                                                               'factor="2"/></ssd:Connection>'),
+                       "transformations on connections (LinearTransformation)"),
+    "system connector": (_broken(BASE, FIRST_CONNECTION, '<ssd:Connection startConnector="outside" endElement="B" '
+                                                         'endConnector="u_f64"/>'), "system connectors are not"),
+    "model exchange": (_broken(BASE, SOURCE_1, SOURCE_1[:-1] + ' implementation="ModelExchange">'),
+                       "component Source 1 asks for the ModelExchange interface"),
+    "referenced ssd": (_broken(BASE, SOURCE_1, SOURCE_1.replace("application/x-fmu-sharedlibrary",
+                                                                "application/x-ssp-definition")),
+                       "component Source 1 is a referenced SSD (a nested system)"),
+    "two outputs": (_broken(BASE, 'endElement="B" endConnector="u_str"', 'endElement="B" endConnector="y_str"'),
+                    "Source 1.y_str -> B.y_str joins output and output"),
+    "connector type": (_broken(BASE, '<ssd:Connector name="y_str" kind="output"><ssc:String/>',
+                               '<ssd:Connector name="y_str" kind="output"><ssc:Real/>'),
+                       "connector Source 1.y_str is Real, but the FMU's y_str is String"),
+    "connector unit": (_broken(BASE, 'kind="parameter"><ssc:Real unit="ms_as_s"/>',
+                               'kind="parameter"><ssc:Real unit="ms"/>'),
+                       "connector Source 1.event_time is in ms, the FMU's event_time in s; this importer converts "
+                       "no units"),
+    "connector kind": (_broken(BASE, '<ssd:Connector name="y_i32" kind="output">',
+                               '<ssd:Connector name="y_i32" kind="input">'),
+                       "connector Source 1.y_i32 is of kind input, but the FMU's y_i32 is output"),
+    "unknown connector": (_broken(BASE, '<ssd:Connector name="y_str" kind="output">',
+                                  '<ssd:Connector name="y_strr" kind="output">'),
+                          "Source 1 has no variable 'y_strr' (did you mean y_str"),
+    "parameter type": (_broken(BASE, '<ssv:String value="from the SSD"/>', '<ssv:Real value="1"/>'),
+                       "parameter Source 1.p_str is Real, but the FMU's p_str is String"),
+    "an output bound": (_broken(BASE, '<ssv:Parameter name="n"><ssv:Integer value="5"/></ssv:Parameter>',
+                                 '<ssv:Parameter name="u_f64"><ssv:Real value="1"/></ssv:Parameter>'
+                                 '<ssv:Parameter name="y_arr[0]"><ssv:Real value="1"/></ssv:Parameter>'),
+                         "y_arr is an output; this importer sets parameters and inputs"),
+    "missing fmu": (_broken(BASE, "resources/0001_all_types.fmu", "resources/nothing.fmu"),
+                    "'resources/nothing.fmu' is not in the archive"),
+    "web uri": (_broken(BASE, "resources/0001_all_types.fmu", "https://example.org/a.fmu"),
+                "only relative and file: URIs are supported, not https:"),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_what_the_importer_cannot_do_is_named(case, all_types_fmu, tmp_path):
+    ssd, message = CASES[case]
+    path = _archive(tmp_path / "broken.ssp", ssd, all_types_fmu, {"resources/root.ssv": ROOT_SSV,
+                                                                   "resources/b.ssv": B_SSV})
+    with pytest.raises(ScenarioError) as raised:
+        system_for_ssp(path)
+    assert message in str(raised.value)
+
+
+def test_an_invalid_ssv_file_is_named(all_types_fmu, tmp_path):
+    path = _archive(tmp_path / "bad.ssp", BASE, all_types_fmu, {"resources/root.ssv": ROOT_SSV,
+                                                                 "resources/b.ssv": B_SSV.replace(' name="b"', "")})
+    with pytest.raises(ScenarioError, match=r"resources/b.ssv\): does not validate against the SSP 1.0 schema "
+                                            r"\(SystemStructureParameterValues.xsd\)"):
+        system_for_ssp(path)
+    scenario, warnings = scenario_for_ssp(path, validate=False)          # --no-validate reads it anyway
+    assert any("--no-validate" in w for w in warnings) and scenario.components[1].name == "B"
+
+
+def test_not_an_archive_is_one_clear_line(tmp_path):
+    path = tmp_path / "x.ssp"
+    path.write_text("not a zip")
+    with pytest.raises(ScenarioError, match="is not an SSP archive"):
+        scenario_for_ssp(path)
+
+
+def test_the_schema_check_itself_rejects_what_the_schema_forbids():
+    """Independent of the importer: the check refuses an SSD without its required System element."""
+    from components.errors import HexapodError
+
+    empty = HEADER.format(name="x") + "</ssd:SystemStructureDescription>\n"
+    with pytest.raises(HexapodError, match="does not validate"):
+        check_schema(empty.encode(), "SystemStructureDescription.xsd", "x.ssd")
+
+
+def test_run_an_ssp_as_a_user_types_it(oms_ssp, all_types_fmu, tmp_path):
+    from tests.helpers import hexapod
+
+    done = hexapod("run", str(oms_ssp), "--out", str(tmp_path / "run.mcap"))
+    assert done.returncode == 0, done.stderr
+    assert "matches no variable" in done.stderr
+    broken = _archive(tmp_path / "broken.ssp", CASES["nested system"][0], all_types_fmu)
+    failed = hexapod("run", str(broken), "--no-log")
+    assert failed.returncode == 1 and "nested systems" in failed.stderr and "Traceback" not in failed.stderr
