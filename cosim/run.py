@@ -158,6 +158,7 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
     setup_started = time.perf_counter()
     with Master(system) as master:
         writer: McapLog | None = None
+        sinks: list[Publisher] = [live] if live is not None else []       # where points and events go
         try:
             with deferred_interrupts():
                 writer = open_log(system, master, log_path) if log else None
@@ -179,6 +180,7 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
                     _check_log_size(writer, expected, max_log_bytes)
                 except LogError:
                     writer = None                  # closed and removed: nothing of the run is in it
+                    sinks = [live] if live is not None else []
                     raise
             metrics = LiveMetrics(system, sampler)
             started = time.perf_counter()
@@ -199,7 +201,7 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
                     if progress and master.step_index % PROGRESS_EVERY_STEPS == 0:
                         progress(master.time_s)
                     if at_end or (controller is not None and controller(master) and _logged_end(master, sampler,
-                                                                                                   metrics, writer)):
+                                                                                                   metrics, sinks)):
                         break
                     if stops.received is not None:
                         raise KeyboardInterrupt
@@ -210,20 +212,20 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
                             raise
                         last = MasterEvent(master.time_s, "error", error.component, str(error))
                         events += [*master.events, last]
-                        _flush_events(writer, master, last)
-                        _logged_end(master, sampler, metrics, writer)
+                        _flush_events(sinks, master, last)
+                        _logged_end(master, sampler, metrics, sinks)
                         break
                 if stops.received is not None:         # came during the last step: the run still stops on it
                     raise KeyboardInterrupt
             wall = time.perf_counter() - started
         except KeyboardInterrupt:
             with deferred_interrupts():        # a second signal cannot cut the event's write
-                _flush_events(writer, master, MasterEvent(master.time_s, "interrupted", "master",
+                _flush_events(sinks, master, MasterEvent(master.time_s, "interrupted", "master",
                                                           "SIGTERM" if exit_code() == 143 else "Ctrl-C"))
             raise Interrupted(master.time_s, writer.path if writer else None) from None
         except Exception as error:
-            _flush_events(writer, master, MasterEvent(master.time_s, "error", getattr(error, "component", "master"),
-                                                      str(error)))
+            _flush_events(sinks, master, MasterEvent(master.time_s, "error", getattr(error, "component", "master"),
+                                                     str(error)))
             if writer:
                 error.add_note(f"log closed: {writer.path}")
             raise
@@ -258,18 +260,20 @@ def _controller_takes(controller: Callable[[Master], bool] | None, master: Maste
     return step_failed is not None and bool(step_failed(master, error))
 
 
-def _logged_end(master: Master, sampler: Sampler, metrics: LiveMetrics, writer: McapLog | None) -> bool:
-    """A controller ends the run early: its last point is logged like the regular last point (run = analyze)."""
+def _logged_end(master: Master, sampler: Sampler, metrics: LiveMetrics, sinks: list[Publisher]) -> bool:
+    """A controller ends the run early: its last point is logged (and served live) like the regular last point
+    (run = analyze)."""
     if master.step_index % master.system.scenario.logging.decimation:
         sampler.read()
         metrics.record(master.time_s)
-        if writer:
-            writer.write_point(master.time_s, sampler)
+        for sink in sinks:
+            sink.write_point(master.time_s, sampler)
     return True
 
 
-def _flush_events(writer: McapLog | None, master: Master, last: MasterEvent) -> None:
-    """The master's pending events (rollbacks before a failure) and the final one, into the log."""
-    if writer:
-        writer.events([*master.events, last])
+def _flush_events(sinks: list[Publisher], master: Master, last: MasterEvent) -> None:
+    """The master's pending events (rollbacks before a failure) and the final one, into the log and the live
+    view."""
+    for sink in sinks:
+        sink.events([*master.events, last])
     master.events.clear()

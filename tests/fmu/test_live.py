@@ -93,3 +93,41 @@ def test_run_live_as_a_user_types_it(cpg_fmu_path, robot_fmu_path):
     assert "live view: ws://127.0.0.1:" in done.stderr
     bad = hexapod("run", "scenarios/tripod_flat.toml", "--live", "--port", "70000", "--no-log")
     assert bad.returncode == 1 and "a port is 0 to 65535" in bad.stderr
+
+
+class _Recorder:
+    """A sink like the live view: what reaches it."""
+
+    def __init__(self) -> None:
+        self.times_s: list[float] = []
+        self.received: list[object] = []
+
+    def stream_variables(self) -> dict[str, tuple[str, ...]]:
+        return {}
+
+    def write_point(self, time_s: float, sampler: object) -> None:
+        self.times_s.append(time_s)
+
+    def events(self, events: object) -> None:
+        self.received += list(events)
+
+
+def test_the_live_view_gets_an_early_ends_last_point_and_a_failures_event(system, tmp_path):
+    from cosim.log_reader import read_log
+
+    live = _Recorder()
+    result = run_scenario(system, 1.0, tmp_path / "early.mcap", live=live,
+                          controller=lambda master: master.step_index == 7)      # off the 2-step decimation grid
+    logged = read_log(result.log_path).series["/robot/base"].times_s
+    assert live.times_s[-1] == pytest.approx(0.07) and len(live.times_s) == len(logged)
+    assert live.times_s == pytest.approx(list(logged), abs=1e-9)
+
+    def fails(master: object) -> bool:
+        if master.step_index == 5:
+            raise RuntimeError("a controller's bug")
+        return False
+
+    live = _Recorder()
+    with pytest.raises(RuntimeError):
+        run_scenario(system, 1.0, log=False, live=live, controller=fails)
+    assert [(e.kind, e.detail) for e in live.received] == [("error", "a controller's bug")]
