@@ -116,8 +116,11 @@ def _start_value_error(system: System, error: FmuCallError) -> ScenarioError:
 class Master:
     """Instantiates the FMUs of `system` and steps them; `close()` (or a with block) frees them."""
 
-    def __init__(self, system: System, algorithm: str | None = None) -> None:
+    def __init__(self, system: System, algorithm: str | None = None, stop_s: float | None = None) -> None:
+        """`stop_s`: the run ends there; each FMU is told so at initialization (FMI 3.0 stopTimeDefined) and the
+        master steps no further. None (an episode's length is not known): no stop time is given."""
         self.system = system
+        self.stop_s = stop_s
         experiment = system.scenario.experiment
         self.algorithm = algorithm or experiment.algorithm
         if self.algorithm not in ALGORITHMS:
@@ -169,7 +172,8 @@ class Master:
                                    "arrays, and the log's channels with them); set it in the scenario")
             if self._initialized:
                 instance.reset()
-            instance.initialize(self.start_s, {**component.start_values, **overrides.get(component.name, {})})
+            instance.initialize(self.start_s, {**component.start_values, **overrides.get(component.name, {})},
+                                self.stop_s)
         self._initialized = True
         self.step_index = 0
         self.events.clear()
@@ -253,7 +257,11 @@ class Master:
 
     def step(self) -> None:
         """One communication step, to t0 + (n + 1) h."""
-        self._attempt(self.time_s, self.start_s + (self.step_index + 1) * self.step_s, 0)
+        target_s = self.start_s + (self.step_index + 1) * self.step_s
+        if self.stop_s is not None and target_s > self.stop_s + 1e-9 * self.step_s:
+            raise HexapodError(f"a step to {target_s:.10g} s would pass the stop time the FMUs were given, "
+                               f"{self.stop_s:.10g} s")
+        self._attempt(self.time_s, target_s, 0)
         self.step_index += 1
 
     def advance(self, time_s: float) -> None:

@@ -156,7 +156,7 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
     log = log and system.scenario.logging.enabled
     decimation = system.scenario.logging.decimation
     setup_started = time.perf_counter()
-    with Master(system) as master:
+    with Master(system, stop_s=stop.stop_s) as master:
         writer: McapLog | None = None
         sinks: list[Publisher] = [live] if live is not None else []       # where points and events go
         try:

@@ -280,15 +280,17 @@ class FmuInstance:
         """The raw calls of this instance (for readers that prepare their own)."""
         return self._raw
 
-    def initialize(self, start_time_s: float = 0.0, parameters: dict[str, object] | None = None) -> None:
+    def initialize(self, start_time_s: float = 0.0, parameters: dict[str, object] | None = None,
+                   stop_time_s: float | None = None) -> None:
         """Set the structural parameters among `parameters` (name -> value) in configuration mode, then enter
-        initialization, set the others, exit initialization."""
+        initialization (with the stop time, if given: the FMU may refuse to step past it), set the others, exit
+        initialization."""
         parameters = parameters or {}
         structural = {n: v for n, v in parameters.items() if self.ref(n).causality == "structuralParameter"}
         if structural:
             self.configure(structural)
         self._call("fmi3EnterInitializationMode",
-                   lambda: self._slave.enterInitializationMode(startTime=start_time_s))
+                   lambda: self._slave.enterInitializationMode(startTime=start_time_s, stopTime=stop_time_s))
         self.time_s = start_time_s
         for name, value in parameters.items():
             if name not in structural:

@@ -26,7 +26,7 @@ from tests.fmus import all_types
 from tests.fmus.discard_probe import spec as probe
 
 NUMERIC_OUTPUTS = ("y_f32", "y_f64", "y_i8", "y_u8", "y_i16", "y_u16", "y_i32", "y_u32", "y_i64", "y_u64", "y_bool",
-                   "y_enum", "y_arr", "y_mat", "y_event", "echo_u64", "echo_enum", "echo_shade")
+                   "y_enum", "y_arr", "y_mat", "y_event", "echo_u64", "echo_enum", "echo_shade", "y_stop")
 TEXT_OUTPUTS = ("y_str", "y_bin", "echo_str", "echo_bin")
 
 
@@ -351,3 +351,20 @@ def test_configure_again_after_a_reset_resizes_the_arrays(all_types_fmu):
         fmu.reset()
         fmu.initialize(0.0, {"n": 5})
         assert fmu.get("y_arr").shape == (5,) and fmu.get("y_mat").shape == (10,)
+
+
+def test_the_stop_time_reaches_the_fmu_and_no_step_passes_it(all_types_fmu):
+    from components.errors import HexapodError
+    from cosim.master import Master
+
+    system = resolve(scenario_for_fmu(all_types_fmu, step_s=0.01, stop_s=0.05))
+    with Master(system, stop_s=0.05) as master:
+        assert master.get("all_types", "y_stop") == 0.05
+        for _ in range(5):
+            master.step()
+        with pytest.raises(HexapodError, match="would pass the stop time the FMUs were given, 0.05 s"):
+            master.step()
+    with Master(system) as master:                        # no stop given (an episode): none is told, none enforced
+        assert master.get("all_types", "y_stop") == -1.0
+        for _ in range(6):
+            master.step()

@@ -10,6 +10,7 @@
  *   y_event = the number of times t crossed event_time (0 or 1; the crossing happens inside a step);
  *   y_enum = 1 + (p_enum - 1 + k) % 3 (p_enum at k = 0); echo_str, echo_bin, echo_u64, echo_enum, echo_shade = the
  *   inputs u_str, u_bin, u_u64, u_enum, u_shade; y_clocked = k (a clocked variable: read in event mode only).
+ *   y_stop = the stop time fmi3EnterInitializationMode was given (-1 if none); a step past it is an error.
  * Strict where FMI 3.0 is: no get in the instantiated state, and String and Binary values are served from a buffer
  * that the FMU's next call overwrites (an importer must copy them before it calls again).
  * A doStep that would end after discard_after (if >= 0) and is longer than min_step returns fmi3Discard. */
@@ -17,6 +18,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <math.h>
 
 #include "fmi3Functions.h"
 
@@ -39,6 +41,7 @@ typedef struct {
     uint32_t y_u32; int64_t y_i64; uint64_t y_u64; bool y_bool; char y_str[MAX_TEXT + 24];
     uint8_t y_bin[MAX_BYTES + 1]; size_t y_bin_size; int64_t y_enum; double y_arr[MAX_N];
     int32_t y_mat[2 * MAX_N]; double y_event; double y_clocked;
+    double y_stop;   /* the stop time given to fmi3EnterInitializationMode, or -1 where none was given */
 } State;
 
 typedef struct {
@@ -106,7 +109,7 @@ static const Slot SLOTS[] = {
     {48, 'l', AT(y_i64), 0}, {49, 'U', AT(y_u64), 0}, {50, '?', AT(y_bool), 0}, {51, 's', AT(y_str), 0},
     {52, 'y', AT(y_bin), 0}, {53, 'e', AT(y_enum), 0}, {54, 'd', AT(y_arr), 1}, {55, 'i', AT(y_mat), 2},
     {56, 'd', AT(y_event), 0}, {57, 'U', AT(u_u64), 0}, {58, 'e', AT(u_enum), 0}, {59, 'e', AT(u_shade), 0},
-    {61, 'd', AT(y_clocked), 0},
+    {61, 'd', AT(y_clocked), 0}, {64, 'd', AT(y_stop), 0},
 };
 
 static const Slot *slot(unsigned vr, char type) {
@@ -347,9 +350,10 @@ fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
                                        fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
     Instance *inst = (Instance *)instance;
-    (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
+    (void)toleranceDefined; (void)tolerance;
     if (inst->mode != INSTANTIATED) return fail(inst, "fmi3EnterInitializationMode: not instantiated");
     inst->s.time = startTime;
+    inst->s.y_stop = stopTimeDefined ? stopTime : -1.0;
     inst->mode = INITIALIZATION;
     return fmi3OK;
 }
@@ -388,6 +392,8 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     *lastSuccessfulTime = currentCommunicationPoint;
     if (inst->mode != STEPPING) return fail(inst, "fmi3DoStep: not in step mode");
     const double end = currentCommunicationPoint + communicationStepSize;
+    if (inst->s.y_stop >= 0.0 && end > inst->s.y_stop + 1e-9 * (1.0 + fabs(inst->s.y_stop)))
+        return fail(inst, "fmi3DoStep: past the stop time given to fmi3EnterInitializationMode");
     if (inst->s.discard_after >= 0.0 && end > inst->s.discard_after && communicationStepSize > inst->s.min_step) {
         if (inst->log) inst->log(inst->environment, fmi3Discard, "logStatusDiscard", "step past discard_after");
         return fmi3Discard;

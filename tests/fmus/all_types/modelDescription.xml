@@ -70,6 +70,7 @@
     <Float64 name="y_clocked" valueReference="61" causality="output" variability="discrete" clocks="60" description="k, clocked by tick"/>
     <String name="echo_str" valueReference="62" causality="output" variability="discrete" description="u_str"/>
     <Binary name="echo_bin" valueReference="63" causality="output" variability="discrete" description="u_bin"/>
+    <Float64 name="y_stop" valueReference="64" causality="output" variability="discrete" unit="s" description="the stop time fmi3EnterInitializationMode was given, -1 if none; a step past it is an error"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="40"/>
@@ -96,5 +97,6 @@
     <Output valueReference="61"/>
     <Output valueReference="62"/>
     <Output valueReference="63"/>
+    <Output valueReference="64"/>
   </ModelStructure>
 </fmiModelDescription>
