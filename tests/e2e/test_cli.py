@@ -19,8 +19,8 @@ def test_version_and_help():
         if command == "bench":                       # the help lists the groups (bench/suite.py's GROUPS)
             listed = {line.split(":")[0].strip() for line in result.stdout.split("groups:")[1].splitlines()[1:]
                       if ": " in line}
-            assert listed == {"co-simulation", "live", "master", "2ms", "defaults", "robot", "mujoco", "reset", "training",
-                              "ray", "long-run"}, listed
+            assert listed == {"co-simulation", "live", "master", "2ms", "defaults", "robot", "mujoco", "reset",
+                              "training", "ray", "long-run"}, listed
     refused = hexapod("bench", "--only", "nothing")
     assert refused.returncode == 1 and "invalid choice: 'nothing'" in refused.stderr     # usage errors exit 1 too
     assert len(refused.stderr.strip().splitlines()) == 1, refused.stderr
