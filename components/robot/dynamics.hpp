@@ -50,19 +50,28 @@ struct Assembly {
     RftResult plates[N_RFT_ELEMENTS];     /* RFT plates (anchors after the step) */
 };
 
-/* Adds J^T (f - h K v) and J^T (h C + h^2 K) J of one point to the system (coefficient-wise products: at these
- * fixed sizes Eigen's default product would go through its blocked GEMM path). */
-void add_point(const Point &point, const Vector3 &force, const Matrix3 &stiffness, const Matrix3 &damping, double h,
-               MatrixV &matrix, VectorV &generalized_force) {
+/* One point's part of the system on its Jacobian's columns: J^T (f - h K v) and J^T (h C + h^2 K) J. */
+struct PointBlock {
+    Eigen::Matrix<double, CONTACT_COLUMNS, 1> generalized;
+    Eigen::Matrix<double, CONTACT_COLUMNS, CONTACT_COLUMNS> block;
+};
+
+/* A point's block (coefficient-wise products: at these fixed sizes Eigen's default product would go through its
+ * blocked GEMM path). */
+PointBlock point_block(const Point &point, const Vector3 &force, const Matrix3 &stiffness, const Matrix3 &damping,
+                       double h) {
     const CompactJacobian &jc = point.jacobian;
     const Vector3 applied = force - h * stiffness.lazyProduct(point.velocity);
-    const Eigen::Matrix<double, CONTACT_COLUMNS, 1> generalized = jc.transpose().lazyProduct(applied);
     const Matrix3 coupling = h * damping + h * h * stiffness;
     const Eigen::Matrix<double, 3, CONTACT_COLUMNS> coupled = coupling.lazyProduct(jc);
-    const Eigen::Matrix<double, CONTACT_COLUMNS, CONTACT_COLUMNS> block = jc.transpose().lazyProduct(coupled);
+    return {jc.transpose().lazyProduct(applied), jc.transpose().lazyProduct(coupled)};
+}
+
+/* Adds a point's block to the system. */
+void add_block(const Point &point, const PointBlock &part, MatrixV &matrix, VectorV &generalized_force) {
     for (int i = 0; i < CONTACT_COLUMNS; i++) {
-        generalized_force[point.columns[i]] += generalized[i];
-        for (int k = 0; k < CONTACT_COLUMNS; k++) matrix(point.columns[i], point.columns[k]) += block(i, k);
+        generalized_force[point.columns[i]] += part.generalized[i];
+        for (int k = 0; k < CONTACT_COLUMNS; k++) matrix(point.columns[i], point.columns[k]) += part.block(i, k);
     }
 }
 
@@ -90,40 +99,63 @@ void assemble_dynamics(Context &ctx, const ModelVariables &var, const ModelInter
 }
 
 /* Which contacts and plates slip in a pass: a contact in `contact` takes the cone's limit, a plate with
- * `plate[e]` meets RFT's force for the direction `motion[e]`; a contact in `released` has none. */
+ * `plate[e]` meets RFT's force for the direction `motion[e]`; a contact in `released` has none. `redo_*`: which
+ * entries changed since the last solve (all before the first): only their points are evaluated and their blocks
+ * built again, the others' kept from the pass before and added in the same order, so the system is the same to
+ * the last bit as one built afresh. */
 struct SlipGuess {
     bool contact[N_CONTACTS] = {};
     bool released[N_CONTACTS] = {};   /* contacts that would pull: no force in the pass */
     bool plate[N_RFT_ELEMENTS] = {};
     Vector3 motion[N_RFT_ELEMENTS];
+    bool redo_contact[N_CONTACTS], redo_plate[N_RFT_ELEMENTS];
+
+    SlipGuess() { mark_all(true); }
+    void mark_all(bool redo) {
+        std::fill(std::begin(redo_contact), std::end(redo_contact), redo);
+        std::fill(std::begin(redo_plate), std::end(redo_plate), redo);
+    }
+};
+
+/* The points' blocks of the last pass (reused where the guess did not change). */
+struct PassBlocks {
+    PointBlock plate[N_RFT_ELEMENTS], contact[N_CONTACTS];
 };
 
 /* The RFT plates (where the course has sand) and penalty contacts added to a copy of the base system and solved,
  * with the slip guess, by the system's block structure (block_solve.hpp: exact, symmetric or not). Discard when a
  * point is deeper than max_penetration. */
 fmi3Status solve_with_contacts(Instance *inst, const Points &points, const Assembly &base, const SlipGuess &guess,
-                               double h, double t_start, bool sand, Assembly &a, VectorV &acceleration) {
+                               double h, double t_start, bool sand, Assembly &a, PassBlocks &blocks,
+                               VectorV &acceleration) {
     const ModelVariables &var = inst->data.var;
     const ModelInternal &s = inst->data.internal;
     a.matrix = base.matrix;
     a.force = base.force;
     for (int e = 0; sand && e < N_RFT_ELEMENTS; e++) {
         RftResult &plate = a.plates[e];
-        plate = element_contact(var, s, points, e, guess.plate[e] ? &guess.motion[e] : nullptr);
-        if (plate.engaged) add_point(points.element[e], plate.force, plate.stiffness, plate.damping, h, a.matrix, a.force);
+        if (guess.redo_plate[e]) {
+            plate = element_contact(var, s, points, e, guess.plate[e] ? &guess.motion[e] : nullptr);
+            if (plate.engaged)
+                blocks.plate[e] = point_block(points.element[e], plate.force, plate.stiffness, plate.damping, h);
+        }
+        if (plate.engaged) add_block(points.element[e], blocks.plate[e], a.matrix, a.force);
     }
     for (int c = 0; c < N_CONTACTS; c++) {
         const Point &point = points.contact[c];
         Contact &result = a.contacts[c];
-        result = contact(var, s, point.position, point.velocity, Vector3(s.anchor[c]), s.sinkage[c], guess.contact[c],
-                         guess.released[c]);
-        if (result.compression > var.max_penetration) {
-            shell_log(inst, fmi3Discard, "logStatusDiscard",
-                      "fmi3DoStep: %s penetrates the ground by %g m (> max_penetration = %g m) at t = %.6f s",
-                      CONTACT_FRAMES[c], result.compression, var.max_penetration, t_start);
-            return fmi3Discard;
+        if (guess.redo_contact[c]) {
+            result = contact(var, s, point.position, point.velocity, Vector3(s.anchor[c]), s.sinkage[c],
+                             guess.contact[c], guess.released[c]);
+            if (result.compression > var.max_penetration) {
+                shell_log(inst, fmi3Discard, "logStatusDiscard",
+                          "fmi3DoStep: %s penetrates the ground by %g m (> max_penetration = %g m) at t = %.6f s",
+                          CONTACT_FRAMES[c], result.compression, var.max_penetration, t_start);
+                return fmi3Discard;
+            }
+            if (result.active) blocks.contact[c] = point_block(point, result.force, result.stiffness, result.damping, h);
         }
-        if (result.active) add_point(point, result.force, result.stiffness, result.damping, h, a.matrix, a.force);
+        if (result.active) add_block(point, blocks.contact[c], a.matrix, a.force);
     }
     acceleration = block_solve::solve(a.matrix, a.force);
     return fmi3OK;
@@ -219,6 +251,7 @@ void monitor(Context &ctx, const Points &points, const double *tau, double start
 struct Scratch {
     Assembly base, pass;
     Points points;
+    PassBlocks blocks;
 };
 
 fmi3Status sub_step(Instance *inst, double h, double t_end, StepTotals &totals, bool clearance) {
@@ -236,8 +269,10 @@ fmi3Status sub_step(Instance *inst, double h, double t_end, StepTotals &totals, 
     VectorV acceleration, v_next;
     double worst_ratio = 0.0;
     for (int pass = 0; pass < MAX_CONE_PASSES; pass++) {
-        const fmi3Status status = solve_with_contacts(inst, points, base, guess, h, t_end - h, sand, a, acceleration);
+        const fmi3Status status = solve_with_contacts(inst, points, base, guess, h, t_end - h, sand, a,
+                                                      scratch.blocks, acceleration);
         if (status != fmi3OK) return status;
+        guess.mark_all(false);
         v_next = v + h * acceleration;
         bool changed = false;
         worst_ratio = 0.0;
@@ -250,10 +285,10 @@ fmi3Status sub_step(Instance *inst, double h, double t_end, StepTotals &totals, 
                                                   next_velocity(point, v_next), h);
             worst_ratio = std::fmax(worst_ratio, cone_ratio(result, applied, surface.friction));
             if (result.normal.dot(applied) < 0.0) {
-                guess.released[c] = true;
+                guess.released[c] = guess.redo_contact[c] = true;
                 changed = true;
             } else if (outside_cone(result, applied, surface.friction)) {
-                guess.contact[c] = true;
+                guess.contact[c] = guess.redo_contact[c] = true;
                 changed = true;
             }
         }
@@ -267,7 +302,7 @@ fmi3Status sub_step(Instance *inst, double h, double t_end, StepTotals &totals, 
             const double depth = element_depth(s, points, e, up);
             if (rft_yield_motion(plate, points.element_axis[e], points.element_across[e], points.element_area[e],
                                  applied, up, depth, var.rft_zeta, guess.motion[e])) {
-                guess.plate[e] = true;
+                guess.plate[e] = guess.redo_plate[e] = true;
                 changed = true;
             }
         }
