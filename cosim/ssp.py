@@ -29,14 +29,15 @@ SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 PARAMETER_SET = "scenario"
 #: FMI 3.0 type -> the SSP 1.0 connector and parameter type that holds it (SSP 1.0's Integer is 32-bit)
 _SSC_TYPES = {"Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int16": "Integer", "Int8": "Integer",
-              "UInt16": "Integer", "UInt8": "Integer", "Boolean": "Boolean", "String": "String"}
+              "UInt16": "Integer", "UInt8": "Integer", "Boolean": "Boolean", "String": "String",
+              "Enumeration": "Enumeration", "Binary": "Binary"}
 
 
 def _ssc_type(component: str, info: object) -> str:
     """The SSP 1.0 type of a variable; HexapodError naming it if SSP 1.0 has none that holds its values."""
     if info.type not in _SSC_TYPES:
         raise HexapodError(f"export-ssp: {component}.{info.name} is {info.type}; this export writes the SSP 1.0 "
-                           "types Real, Integer (32-bit), Boolean and String only")
+                           "types Real, Integer (32-bit), Boolean, String, Enumeration and Binary only")
     return _SSC_TYPES[info.type]
 
 
@@ -77,12 +78,29 @@ def _scalar_values(component: ResolvedComponent) -> list[tuple[str, object, obje
     return values
 
 
-def _format(value: object, ssc_type: str) -> str:
+def _format(value: object, ssc_type: str, info: object) -> str:
     if ssc_type == "Boolean":
         return "true" if value else "false"
-    if ssc_type == "String":
+    if ssc_type in ("String", "Binary"):            # a Binary is given as hexadecimal digits, as xs:hexBinary
         return str(value)
+    if ssc_type == "Enumeration":                   # SSV takes the item's name
+        return value if isinstance(value, str) else next(n for n, v in info.items.items() if v == value)
     return str(int(value)) if ssc_type == "Integer" else repr(float(value))
+
+
+def _enumeration_name(component: str, info: object) -> str:
+    """The name under which the SSD's Enumerations list a variable's items (one per variable: the importer's
+    VariableRef keeps the items, not the FMU's type name)."""
+    return f"{component}.{info.name}"
+
+
+def _connector_type(connector: ET.Element, component: str, info: object, enumerations: dict) -> None:
+    ssc_type = _ssc_type(component, info)
+    attributes = {"unit": info.unit} if info.unit and ssc_type == "Real" else {}
+    if ssc_type == "Enumeration":
+        attributes = {"name": _enumeration_name(component, info)}
+        enumerations[attributes["name"]] = info.items
+    ET.SubElement(connector, f"{{{SSC}}}{ssc_type}", attributes)
 
 
 def ssd_xml(system: System) -> str:
@@ -95,6 +113,7 @@ def ssd_xml(system: System) -> str:
                                                            "description": scenario.description})
     elements = ET.SubElement(ssd_system, f"{{{SSD}}}Elements")
     pairs = {i: _elements(c, system) for i, c in enumerate(system.connections)}
+    enumerations: dict[str, dict[str, int]] = {}
     for component in system.components:
         element = ET.SubElement(elements, f"{{{SSD}}}Component", {
             "name": component.name, "source": f"resources/{component.name}.fmu",
@@ -108,10 +127,8 @@ def ssd_xml(system: System) -> str:
                 if connection.target.component == component.name:
                     used.add((target_name, "input", connection.target.variable))
         for name, kind, variable in sorted(used):
-            info = component.variables[variable]
             connector = ET.SubElement(connectors, f"{{{SSD}}}Connector", {"name": name, "kind": kind})
-            ET.SubElement(connector, f"{{{SSC}}}{_ssc_type(component.name, info)}",
-                          {"unit": info.unit} if info.unit else {})
+            _connector_type(connector, component.name, component.variables[variable], enumerations)
         bindings = ET.SubElement(element, f"{{{SSD}}}ParameterBindings")
         if component.kind is not None:        # the importer's way back to the array FMU (cosim/ssp_import.py)
             annotation = ET.SubElement(ET.SubElement(element, f"{{{SSD}}}Annotations"), f"{{{SSC}}}Annotation",
@@ -123,13 +140,19 @@ def ssd_xml(system: System) -> str:
         for name, info, value in _scalar_values(component):
             ssc_type = _ssc_type(component.name, info)
             parameter = ET.SubElement(parameters, f"{{{SSV}}}Parameter", {"name": name})
-            ET.SubElement(parameter, f"{{{SSV}}}{ssc_type}", {"value": _format(value, ssc_type)})
+            ET.SubElement(parameter, f"{{{SSV}}}{ssc_type}", {"value": _format(value, ssc_type, info)})
     connections = ET.SubElement(ssd_system, f"{{{SSD}}}Connections")
     for i, connection in enumerate(system.connections):
         for source_name, target_name in pairs[i]:
             ET.SubElement(connections, f"{{{SSD}}}Connection", {
                 "startElement": connection.source.component, "startConnector": source_name,
                 "endElement": connection.target.component, "endConnector": target_name})
+    if enumerations:
+        listed = ET.SubElement(root, f"{{{SSD}}}Enumerations")
+        for name, items in enumerations.items():
+            enumeration = ET.SubElement(listed, f"{{{SSC}}}Enumeration", {"name": name})
+            for item, number in items.items():
+                ET.SubElement(enumeration, f"{{{SSC}}}Item", {"name": item, "value": str(number)})
     experiment = ET.SubElement(root, f"{{{SSD}}}DefaultExperiment", {
         "startTime": repr(scenario.experiment.start_s), "stopTime": repr(scenario.experiment.stop_s)})
     annotations = ET.SubElement(experiment, f"{{{SSD}}}Annotations")

@@ -48,3 +48,14 @@ def interruptible() -> None:
     KeyboardInterrupt on it (a shell without job control starts background jobs with SIGINT ignored, and a child
     inherits that: pytest run with `&`)."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def log_messages(path: Path) -> dict[str, list[tuple[int, bytes]]]:
+    """Every message of an MCAP log by topic: (log time, data), to compare two logs message for message."""
+    from mcap.reader import make_reader
+
+    topics: dict[str, list[tuple[int, bytes]]] = {}
+    with open(path, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages():
+            topics.setdefault(channel.topic, []).append((message.log_time, message.data))
+    return topics

@@ -14,7 +14,7 @@ from cosim.master import Master
 from cosim.scenario import load_scenario
 from cosim.ssp import run_in_ecos
 from cosim.system import resolve
-from tests.helpers import ROOT
+from tests.helpers import ROOT, log_messages
 
 #: ecos's fixed-step algorithm is Jacobi; with the same FMUs and step the two agree to rounding
 #: (1.3e-15 measured over 2 s of walking; the bound leaves a factor of 50 for other compilers' rounding).
@@ -67,16 +67,6 @@ def test_scalar_interface_fmus_are_valid(exported, tmp_path):
             assert validate_fmu(str(path)) == [], name
 
 
-def _messages(path: Path) -> dict[str, list[tuple[int, bytes]]]:
-    from mcap.reader import make_reader
-
-    topics: dict[str, list[tuple[int, bytes]]] = {}
-    with open(path, "rb") as f:
-        for _, channel, message in make_reader(f).iter_messages():
-            topics.setdefault(channel.topic, []).append((message.log_time, message.data))
-    return topics
-
-
 @pytest.mark.slow
 def test_our_export_imported_gives_the_scenarios_log(exported, tmp_path):
     from cosim.run import run_scenario
@@ -88,7 +78,7 @@ def test_our_export_imported_gives_the_scenarios_log(exported, tmp_path):
     theirs = run_scenario(imported, 1.0, tmp_path / "ssp.mcap").log_path
     ours = run_scenario(resolve(load_scenario(ROOT / "scenarios" / "tripod_flat.toml")), 1.0,
                         tmp_path / "toml.mcap").log_path
-    a, b = _messages(theirs), _messages(ours)
+    a, b = log_messages(theirs), log_messages(ours)
     assert sorted(a) == sorted(b) and len(b) >= 8
     for topic in b:
         assert a[topic] == b[topic], topic                                   # every message, bit for bit

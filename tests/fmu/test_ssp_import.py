@@ -281,3 +281,71 @@ def test_run_an_ssp_as_a_user_types_it(oms_ssp, all_types_fmu, tmp_path):
     broken = _archive(tmp_path / "broken.ssp", CASES["nested system"][0], all_types_fmu)
     failed = hexapod("run", str(broken), "--no-log")
     assert failed.returncode == 1 and "nested systems" in failed.stderr and "Traceback" not in failed.stderr
+
+
+TWO_TOML = """
+[experiment]
+stop = 0.2
+step = 0.01
+
+[components.a]
+fmu = "{fmu}"
+
+[components.a.parameters]
+p_enum = "Blue"
+p_bin = "0badcafe"
+p_str = "exported"
+p_i32 = -7
+p_bool = true
+p_f64 = 1.25
+
+[components.b]
+fmu = "{fmu}"
+
+[components.b.inputs]
+u_shade = "Dark"
+
+[logging]
+decimation = 1
+
+[[connections]]
+from = "a.y_enum"
+to = "b.u_enum"
+
+[[connections]]
+from = "a.y_bin"
+to = "b.u_bin"
+
+[[connections]]
+from = "a.y_arr[2]"
+to = "b.u_f64"
+
+[[connections]]
+from = "a.y_str"
+to = "b.u_str"
+"""
+
+
+def test_an_export_of_foreign_fmus_with_enumerations_and_binaries_round_trips(all_types_fmu, tmp_path):
+    """export-ssp writes Enumeration and Binary connectors and parameters (and the SSD's Enumerations); the import
+    gives the scenario's log back, every message."""
+    from cosim.scenario import parse_scenario
+    from cosim.ssp import export_ssp
+    from cosim.system import resolve
+    from tests.helpers import log_messages
+
+    scenario_path = tmp_path / "two.toml"
+    scenario_path.write_text(TWO_TOML.format(fmu=all_types_fmu))
+    system = resolve(parse_scenario(scenario_path.read_text(), str(scenario_path)))
+    archive = export_ssp(system, tmp_path / "two.ssp")
+    with zipfile.ZipFile(archive) as opened:
+        ssd = opened.read("SystemStructure.ssd").decode()
+    assert '<ssc:Enumeration name="a.y_enum"' in ssd and '<ssv:Enumeration value="Blue"' in ssd
+    assert '<ssv:Binary value="0badcafe"' in ssd and "<ssc:Binary" in ssd
+    imported = system_for_ssp(archive)
+    ours = run_scenario(system, log_path=tmp_path / "toml.mcap").log_path
+    theirs = run_scenario(imported, log_path=tmp_path / "ssp.mcap").log_path
+    a, b = log_messages(theirs), log_messages(ours)
+    assert sorted(a) == sorted(b) == ["/a/outputs", "/b/outputs"]
+    for topic in b:
+        assert a[topic] == b[topic], topic
