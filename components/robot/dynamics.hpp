@@ -75,6 +75,12 @@ void add_block(const Point &point, const PointBlock &part, MatrixV &matrix, Vect
     }
 }
 
+/* Adds a point's block straight to the system (what point_block and add_block do, without keeping the block). */
+void add_point(const Point &point, const Vector3 &force, const Matrix3 &stiffness, const Matrix3 &damping, double h,
+               MatrixV &matrix, VectorV &generalized_force) {
+    add_block(point, point_block(point, force, stiffness, damping, h), matrix, generalized_force);
+}
+
 /* M(q) (CRBA, which also leaves the joint Jacobians for the contacts), -h(q, v) and the servo terms (torque, and
  * its stiffness and damping folded into the matrix); the contact points and plates. */
 void assemble_dynamics(Context &ctx, const ModelVariables &var, const ModelInternal &s, double h, Points &points,
@@ -99,27 +105,24 @@ void assemble_dynamics(Context &ctx, const ModelVariables &var, const ModelInter
 }
 
 /* Which contacts and plates slip in a pass: a contact in `contact` takes the cone's limit, a plate with
- * `plate[e]` meets RFT's force for the direction `motion[e]`; a contact in `released` has none. `redo_*`: which
- * entries changed since the last solve (all before the first): only their points are evaluated and their blocks
- * built again, the others' kept from the pass before and added in the same order, so the system is the same to
- * the last bit as one built afresh. */
+ * `plate[e]` meets RFT's force for the direction `motion[e]`; a contact in `released` has none. `redo_plate`:
+ * which plates' guesses changed since the last solve (all before the first): only those plates are evaluated
+ * and their blocks built again, the others' kept from the pass before and added in the same order, so the system
+ * is the same to the last bit as one built afresh. (Contacts are cheap to evaluate and few: keeping their blocks
+ * cost the flat floor's single pass 3 % in memory traffic, so they are built in every pass.) */
 struct SlipGuess {
     bool contact[N_CONTACTS] = {};
     bool released[N_CONTACTS] = {};   /* contacts that would pull: no force in the pass */
     bool plate[N_RFT_ELEMENTS] = {};
     Vector3 motion[N_RFT_ELEMENTS];
-    bool redo_contact[N_CONTACTS], redo_plate[N_RFT_ELEMENTS];
+    bool redo_plate[N_RFT_ELEMENTS];
 
-    SlipGuess() { mark_all(true); }
-    void mark_all(bool redo) {
-        std::fill(std::begin(redo_contact), std::end(redo_contact), redo);
-        std::fill(std::begin(redo_plate), std::end(redo_plate), redo);
-    }
+    SlipGuess() { std::fill(std::begin(redo_plate), std::end(redo_plate), true); }
 };
 
-/* The points' blocks of the last pass (reused where the guess did not change). */
+/* The plates' blocks of the last pass (reused where the guess did not change). */
 struct PassBlocks {
-    PointBlock plate[N_RFT_ELEMENTS], contact[N_CONTACTS];
+    PointBlock plate[N_RFT_ELEMENTS];
 };
 
 /* The RFT plates (where the course has sand) and penalty contacts added to a copy of the base system and solved,
@@ -144,18 +147,15 @@ fmi3Status solve_with_contacts(Instance *inst, const Points &points, const Assem
     for (int c = 0; c < N_CONTACTS; c++) {
         const Point &point = points.contact[c];
         Contact &result = a.contacts[c];
-        if (guess.redo_contact[c]) {
-            result = contact(var, s, point.position, point.velocity, Vector3(s.anchor[c]), s.sinkage[c],
-                             guess.contact[c], guess.released[c]);
-            if (result.compression > var.max_penetration) {
-                shell_log(inst, fmi3Discard, "logStatusDiscard",
-                          "fmi3DoStep: %s penetrates the ground by %g m (> max_penetration = %g m) at t = %.6f s",
-                          CONTACT_FRAMES[c], result.compression, var.max_penetration, t_start);
-                return fmi3Discard;
-            }
-            if (result.active) blocks.contact[c] = point_block(point, result.force, result.stiffness, result.damping, h);
+        result = contact(var, s, point.position, point.velocity, Vector3(s.anchor[c]), s.sinkage[c], guess.contact[c],
+                         guess.released[c]);
+        if (result.compression > var.max_penetration) {
+            shell_log(inst, fmi3Discard, "logStatusDiscard",
+                      "fmi3DoStep: %s penetrates the ground by %g m (> max_penetration = %g m) at t = %.6f s",
+                      CONTACT_FRAMES[c], result.compression, var.max_penetration, t_start);
+            return fmi3Discard;
         }
-        if (result.active) add_block(point, blocks.contact[c], a.matrix, a.force);
+        if (result.active) add_point(point, result.force, result.stiffness, result.damping, h, a.matrix, a.force);
     }
     acceleration = block_solve::solve(a.matrix, a.force);
     return fmi3OK;
@@ -272,7 +272,7 @@ fmi3Status sub_step(Instance *inst, double h, double t_end, StepTotals &totals, 
         const fmi3Status status = solve_with_contacts(inst, points, base, guess, h, t_end - h, sand, a,
                                                       scratch.blocks, acceleration);
         if (status != fmi3OK) return status;
-        guess.mark_all(false);
+        std::fill(std::begin(guess.redo_plate), std::end(guess.redo_plate), false);
         v_next = v + h * acceleration;
         bool changed = false;
         worst_ratio = 0.0;
@@ -285,10 +285,10 @@ fmi3Status sub_step(Instance *inst, double h, double t_end, StepTotals &totals, 
                                                   next_velocity(point, v_next), h);
             worst_ratio = std::fmax(worst_ratio, cone_ratio(result, applied, surface.friction));
             if (result.normal.dot(applied) < 0.0) {
-                guess.released[c] = guess.redo_contact[c] = true;
+                guess.released[c] = true;
                 changed = true;
             } else if (outside_cone(result, applied, surface.friction)) {
-                guess.contact[c] = guess.redo_contact[c] = true;
+                guess.contact[c] = true;
                 changed = true;
             }
         }
