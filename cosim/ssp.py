@@ -171,6 +171,9 @@ def ssd_xml(system: System) -> str:
     ET.indent(root)
     text = '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
     check_schema(text.encode(), "SystemStructureDescription.xsd", f"the SSD written for {scenario.name}")
+    for parameter_set in root.iter(f"{{{SSV}}}ParameterSet"):     # the SSD's schema takes them as any content
+        check_schema(ET.tostring(parameter_set), "SystemStructureParameterValues.xsd",
+                     f"a parameter set written for {scenario.name}")
     return text
 
 

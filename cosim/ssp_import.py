@@ -35,7 +35,6 @@ from __future__ import annotations
 import difflib
 import functools
 import hashlib
-import json
 import math
 import os
 import posixpath
@@ -43,6 +42,7 @@ import re
 import tempfile
 import urllib.parse
 import zipfile
+import zlib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -70,6 +70,35 @@ SSP_TYPES = {"Real": ("Float64", "Float32"), "Integer": ("Int8", "UInt8", "Int16
                                                           "Int64", "UInt64"),
              "Boolean": ("Boolean",), "String": ("String",), "Enumeration": ("Enumeration",), "Binary": ("Binary",)}
 _ELEMENT = re.compile(r"^(.*)\[([0-9]+)\]$")
+#: Largest SSD or SSV read (a judgement bound: the largest SSD of the shipped scenarios' exports is 30 kB)
+MAX_XML_BYTES = 64 * 2**20
+#: Largest FMU unpacked from an archive (the robot's is 0.4 MB)
+MAX_FMU_BYTES = 2**31
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _number(text: str | None, kind: type, what: str, where: str) -> float | int:
+    """`text` as a finite float or an int; ScenarioError naming `what` otherwise."""
+    try:
+        value = kind(text.strip()) if kind is int else float(text)
+    except (TypeError, ValueError, AttributeError):
+        raise ScenarioError(where, "", f"{what} = {text!r} is not {'an integer' if kind is int else 'a number'}") \
+            from None
+    if kind is float and not math.isfinite(value):
+        raise ScenarioError(where, "", f"{what} = {text!r} must be finite")
+    return value
+
+
+def _required(node: etree._Element, attribute: str, where: str) -> str:
+    value = node.get(attribute)
+    if value is None:
+        raise ScenarioError(where, "", f"an ssd:{etree.QName(node).localname} has no {attribute} attribute")
+    return value
 
 
 def _schema_dir() -> Path:
@@ -119,7 +148,7 @@ class _Container:
                 self.archive = zipfile.ZipFile(path)
             except (zipfile.BadZipFile, OSError) as error:
                 raise self.error(f"is not an SSP archive (a zip file): {error}") from None
-            self.base, self.ssd_name = path.parent, "SystemStructure.ssd"
+            self.base, self.ssd_name = path, "SystemStructure.ssd"     # the archive stands for its root folder
 
     def error(self, message: str) -> ScenarioError:
         return ScenarioError(str(self.path), "", message)
@@ -129,26 +158,40 @@ class _Container:
             self.archive.close()
 
     def _member(self, uri: str) -> str | Path:
-        """The archive member or file a relative URI of the SSD names."""
+        """The archive member or file a relative URI of the SSD names (relative to the SSD; a file: URI's path
+        too if it is relative)."""
         parts = urllib.parse.urlsplit(uri)
         if parts.scheme not in ("", "file") or parts.netloc not in ("", "localhost"):
             raise self.error(f"'{uri}': only relative and file: URIs are supported, not {parts.scheme}:")
         name = urllib.parse.unquote(parts.path)
-        if parts.scheme == "file" or name.startswith("/"):
+        if not name:
+            raise self.error(f"'{uri}' names no file")
+        if name.startswith("/"):
             return Path(name)
         normal = posixpath.normpath(name)
-        if self.archive is not None and not normal.startswith("../"):
+        if self.archive is not None and parts.scheme == "" and not normal.startswith("../"):
             return normal
-        return (self.base / normal).resolve()
+        return Path(os.path.normpath(self.base / normal)).resolve()
 
-    def read(self, uri: str) -> bytes:
+    def read(self, uri: str, limit: int = MAX_XML_BYTES) -> bytes:
+        """The bytes of what `uri` names: an archive member or a regular file, at most `limit` bytes."""
         where = self._member(uri)
         try:
             if isinstance(where, str):
+                size = self.archive.getinfo(where).file_size
+                if size > limit:
+                    raise self.error(f"'{uri}' unpacks to {size} bytes; at most {limit} are read")
                 return self.archive.read(where)
+            if not where.is_file():
+                raise self.error(f"'{uri}' ({where}) is not a regular file" if where.exists() else
+                                 f"'{uri}' ({where}) does not exist")
+            if where.stat().st_size > limit:
+                raise self.error(f"'{uri}' ({where}) has more than {limit} bytes")
             return where.read_bytes()
         except KeyError:
             raise self.error(f"'{uri}' is not in the archive") from None
+        except (zipfile.BadZipFile, zlib.error, EOFError) as error:
+            raise self.error(f"'{uri}' is damaged in the archive ({error})") from None
         except OSError as error:
             raise self.error(f"'{uri}' ({where}) cannot be read: {error.strerror}") from None
 
@@ -160,16 +203,22 @@ class _Container:
             if not where.is_file():
                 raise self.error(f"the FMU '{uri}' ({where}) does not exist")
             return where
-        data = self.read(uri)
+        data = self.read(uri, MAX_FMU_BYTES)
         from components.fmi3.build import fmu_directory
 
         folder = fmu_directory() / "ssp" / hashlib.sha256(data).hexdigest()[:20]
         target = folder / posixpath.basename(where)
-        if not target.is_file():
+        if target.is_file():
+            return target
+        try:
             folder.mkdir(parents=True, exist_ok=True)
             with tempfile.NamedTemporaryFile(dir=folder, suffix=".partial", delete=False) as partial:
                 partial.write(data)
+            os.chmod(partial.name, 0o644 & ~_umask())
             os.replace(partial.name, target)         # atomic: a concurrent import sees the whole file or none
+        except OSError as error:
+            raise self.error(f"the FMU '{uri}' cannot be unpacked into {folder} ({error.strerror}); set "
+                             "HEXAPOD_FMU_DIR to a writable folder") from None
         return target
 
 
@@ -248,13 +297,19 @@ def _connectors(element: etree._Element) -> dict[str, Connector]:
     return connectors
 
 
-def _units(root: etree._Element) -> dict[str, tuple]:
+def _units(root: etree._Element, where: str) -> dict[str, tuple]:
     """name -> (kg, m, s, A, K, mol, cd, rad, factor, offset) from an ssc:Units block."""
     units = {}
     for unit in root.findall("ssd:Units/ssc:Unit", NS) + root.findall("ssv:Units/ssc:Unit", NS):
         base = unit.find("ssc:BaseUnit", NS)
-        units[unit.get("name")] = tuple(int(base.get(k, 0)) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")) \
-            + (float(base.get("factor", 1.0)), float(base.get("offset", 0.0)))
+        name = unit.get("name")
+        if base is None or name is None:
+            continue                        # the schema requires both; without --no-validate this cannot happen
+        what = f"unit {name}"
+        units[name] = tuple(_number(base.get(k, "0"), int, f"{what} {k}", where)
+                            for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")) \
+            + (_number(base.get("factor", "1"), float, f"{what} factor", where),
+               _number(base.get("offset", "0"), float, f"{what} offset", where))
     return units
 
 
@@ -275,23 +330,36 @@ def _same_unit(given: str | None, declared: str | None, ssp_units: dict, fmu_uni
     return given in ssp_units and declared in fmu_units and ssp_units[given] == fmu_units[declared]
 
 
+def _unitless_note(what: str, given: str | None, declared: str | None, ssp_units: dict) -> str | None:
+    """A warning when a value comes in a scaled unit (factor or offset in the SSD) to a variable without one."""
+    if given is None or declared is not None or given not in ssp_units or ssp_units[given][8:] == (1.0, 0.0):
+        return None
+    return f"{what} is in {given}, which the SSD scales from SI, but the FMU's variable has no unit: the value is " \
+           "used as it is"
+
+
 def _parameter_set(root: etree._Element, where: str, prefix: str) -> tuple[dict[str, ParameterValue], dict]:
     values = {}
     for parameter in root.findall("ssv:Parameters/ssv:Parameter", NS):
-        typed = next(t for t in parameter if isinstance(t.tag, str) and t.tag.startswith(f"{{{SSV_NS}}}"))
-        kind, text = etree.QName(typed).localname, typed.get("value")
-        if kind == "Real":
-            value: object = float(text)
-            if not math.isfinite(value):
-                raise ScenarioError(where, "", f"parameter {parameter.get('name')} = {text}: must be finite")
-        elif kind == "Integer":
-            value = int(text)
+        name = parameter.get("name")
+        typed = next((t for t in parameter if isinstance(t.tag, str) and t.tag.startswith(f"{{{SSV_NS}}}")), None)
+        kind = etree.QName(typed).localname if typed is not None else None
+        if name is None or kind not in SSP_TYPES:
+            raise ScenarioError(where, "", f"the parameter {name!r} has no value of an SSP 1.0 type (ssv:Real, "
+                                           "ssv:Integer, ssv:Boolean, ssv:String, ssv:Enumeration, ssv:Binary)")
+        text, what = typed.get("value"), f"parameter {name}"
+        if text is None:
+            raise ScenarioError(where, "", f"{what} has no value")
+        if kind in ("Real", "Integer"):
+            value: object = _number(text, float if kind == "Real" else int, what, where)
         elif kind == "Boolean":
+            if text.strip() not in ("true", "false", "1", "0"):
+                raise ScenarioError(where, "", f"{what} = {text!r} is not an xs:boolean (true, false, 1, 0)")
             value = text.strip() in ("true", "1")
         else:                          # String, Enumeration (an item name), Binary (hexadecimal digits)
             value = text.strip() if kind == "Binary" else text
-        values[prefix + parameter.get("name")] = ParameterValue(kind, value, typed.get("unit"), where)
-    return values, _units(root)
+        values[prefix + name] = ParameterValue(kind, value, typed.get("unit"), where)
+    return values, _units(root, where)
 
 
 def _bindings(element: etree._Element, container: _Container, validate: bool, units: dict) -> dict[str,
@@ -314,6 +382,9 @@ def _bindings(element: etree._Element, container: _Container, validate: bool, un
             found, found_units = _parameter_set(root, label, prefix)
         else:
             inline = binding.find("ssd:ParameterValues/ssv:ParameterSet", NS)
+            if inline is not None and validate:     # the SSD's schema takes it as any content (lax): check it here
+                _checked(etree.tostring(inline), "SystemStructureParameterValues.xsd",
+                         f"{where}: an inline ssv:ParameterSet", True)
             found, found_units = _parameter_set(inline, where, prefix) if inline is not None else ({}, {})
         units.update(found_units)
         values.update(found)
@@ -339,11 +410,15 @@ def _annotation(element: etree._Element, kind: str, child: str) -> etree._Elemen
     return None
 
 
-def _omsimulator_step(root: etree._Element) -> float | None:
-    for node in root.iter():
-        if isinstance(node.tag, str) and etree.QName(node).localname == "FixedStepMaster" \
-                and node.get("stepSize") is not None:
-            return float(node.get("stepSize"))
+def _omsimulator_step(root: etree._Element, where: str) -> float | None:
+    """OMSimulator's step: a FixedStepMaster in one of its annotations (type org.openmodelica), anywhere."""
+    for annotation in root.iter(f"{{{SSC_NS}}}Annotation"):
+        if annotation.get("type") != "org.openmodelica":
+            continue
+        for node in annotation.iter():
+            if isinstance(node.tag, str) and etree.QName(node).localname == "FixedStepMaster" \
+                    and node.get("stepSize") is not None:
+                return _number(node.get("stepSize"), float, "OMSimulator's FixedStepMaster stepSize", where)
     return None
 
 
@@ -393,7 +468,7 @@ def _kind_fits(kind: str, causality: str) -> bool:
     return causality in _KIND_CAUSALITIES.get(kind, ())
 
 
-def _check_connectors(element: Element, ssp_units: dict, where: str) -> None:
+def _check_connectors(element: Element, ssp_units: dict, where: str, warnings: list[str]) -> None:
     for connector in element.connectors.values():
         found = _variable(element, connector.name)
         if found is None:
@@ -410,6 +485,9 @@ def _check_connectors(element: Element, ssp_units: dict, where: str) -> None:
         if not _same_unit(connector.unit, info.unit, ssp_units, element.units):
             raise ScenarioError(where, "", f"connector {element.name}.{connector.name} is in {connector.unit}, the "
                                            f"FMU's {info.name} in {info.unit}; this importer converts no units")
+        note = _unitless_note(f"connector {element.name}.{connector.name}", connector.unit, info.unit, ssp_units)
+        if note:
+            warnings.append(f"{where}: {note}")
 
 
 def _scenario_values(element: Element, ssp_units: dict, warnings: list[str]) -> tuple[dict, dict]:
@@ -430,6 +508,9 @@ def _scenario_values(element: Element, ssp_units: dict, warnings: list[str]) -> 
         if not _same_unit(bound.unit, info.unit, ssp_units, element.units):
             raise ScenarioError(bound.where, "", f"parameter {element.name}.{name} is in {bound.unit}, the FMU's "
                                                  f"{info.name} in {info.unit}; this importer converts no units")
+        note = _unitless_note(f"parameter {element.name}.{name}", bound.unit, info.unit, ssp_units)
+        if note:
+            warnings.append(f"{bound.where}: {note}")
         if info.causality not in ("parameter", "structuralParameter", "input"):
             raise ScenarioError(bound.where, "", f"parameter {element.name}.{name}: the FMU's {info.name} is "
                                                  f"{_article(info.causality)} {info.causality}; this importer sets "
@@ -464,6 +545,9 @@ def _read_variables(element: Element, validate: bool, where: str) -> None:
         hint = ("; if it is known to run despite this, add --no-validate" if validate and "validate" in str(error)
                 else "")
         raise ScenarioError(where, "", f"component {element.name}: {error}{hint}") from None
+    if description.coSimulation is None:
+        raise ScenarioError(where, "", f"component {element.name}: its FMU has no Co-Simulation interface; this "
+                                       "master runs FMI 3.0 Co-Simulation FMUs")
     structural = {}
     for variable in description.modelVariables:
         bound = element.values.get(variable.name)
@@ -502,8 +586,9 @@ def _connections(system: etree._Element, elements: dict[str, Element], where: st
     """(source element, variable, index, target element, variable, index) per SSD connection, output first."""
     flows = []
     for connection in system.findall("ssd:Connections/ssd:Connection", NS):
-        start = _endpoint(elements, connection.get("startElement"), connection.get("startConnector"), where)
-        end = _endpoint(elements, connection.get("endElement"), connection.get("endConnector"), where)
+        start = _endpoint(elements, connection.get("startElement"), _required(connection, "startConnector", where),
+                          where)
+        end = _endpoint(elements, connection.get("endElement"), _required(connection, "endConnector", where), where)
         kinds = (_kind(start[0], connection.get("startConnector"), start[1]),
                  _kind(end[0], connection.get("endConnector"), end[1]))
         if kinds == ("output", "input"):
@@ -542,25 +627,26 @@ def _merged(flows: list[tuple]) -> list[tuple[str, str]]:
 
 
 def _experiment(root: etree._Element, elements: list[Element], step_s: float | None, stop_s: float | None,
-                where: str) -> dict[str, object]:
+                where: str, warnings: list[str]) -> dict[str, object]:
     default = root.find("ssd:DefaultExperiment", NS)
-    start = float(default.get("startTime", 0.0)) if default is not None else 0.0
-    stop = float(default.get("stopTime")) if default is not None and default.get("stopTime") else start + 1.0
+    given = {} if default is None else default.attrib
+    start = _number(given["startTime"], float, "startTime", where) if "startTime" in given else 0.0
+    stop = _number(given["stopTime"], float, "stopTime", where) if "stopTime" in given else start + 1.0
     stop = stop if stop_s is None else stop_s
     ours = _annotation(default, EXPERIMENT_ANNOTATION, "Experiment") if default is not None else None
     step = step_s
-    if step is None and ours is not None and ours.get("stepSize"):
-        step = float(ours.get("stepSize"))
+    if step is None and ours is not None and ours.get("stepSize") is not None:
+        step = _number(ours.get("stepSize"), float, f"{EXPERIMENT_ANNOTATION} stepSize", where)
     if step is None:
-        step = _omsimulator_step(root)
+        step = _omsimulator_step(root, where)
     if step is None:
         steps = []
         for element in elements:
             description = element.description
-            given = description.coSimulation.fixedInternalStepSize or (
+            fmu_step = description.coSimulation.fixedInternalStepSize or (
                 description.defaultExperiment.stepSize if description.defaultExperiment else None)
-            if given is not None:
-                steps.append(float(given))
+            if fmu_step is not None:
+                steps.append(float(fmu_step))
         step = min(steps) if steps else None
     if step is None:
         from fmpy.simulation import auto_interval
@@ -574,29 +660,34 @@ def _experiment(root: etree._Element, elements: list[Element], step_s: float | N
     if not MIN_STEP_S <= step <= MAX_STEP_S:
         raise ScenarioError(where, "", f"the communication step {step:g} s is outside {MIN_STEP_S:g} to "
                                        f"{MAX_STEP_S:g} s; give one with --step")
-    if step_s is None:
-        step = on_grid(start, stop, step)
-    else:
+    if step_s is None and stop_s is None:       # both the SSP's: the step is shortened to fit the run, and says so
+        fitted = on_grid(start, stop, step)
+        if fitted != step:
+            warnings.append(f"{where}: the step {step:g} s does not divide the run from {start:g} to {stop:g} s; "
+                            f"it runs at {fitted:.10g} s (give --step to keep a step and move the stop instead)")
+        step = fitted
+    else:                                      # as for a scenario: the step is kept, the stop moves up to its grid
         stop = start + math.ceil((stop - start) / step - 1e-9) * step
     experiment: dict[str, object] = {"start": start, "stop": stop, "step": step}
     if ours is not None:
         if ours.get("algorithm"):
             experiment["algorithm"] = ours.get("algorithm")
         if ours.get("maxStepHalvings"):
-            experiment["max_step_halvings"] = int(ours.get("maxStepHalvings"))
+            experiment["max_step_halvings"] = _number(ours.get("maxStepHalvings"), int, "maxStepHalvings", where)
     return experiment
 
 
-def _logging(root: etree._Element) -> dict[str, object]:
+def _logging(root: etree._Element, where: str) -> dict[str, object]:
     default = root.find("ssd:DefaultExperiment", NS)
     ours = _annotation(default, LOGGING_ANNOTATION, "Logging") if default is not None else None
     if ours is None:
         return {"decimation": 1}
     logging: dict[str, object] = {}
-    for attribute, key, kind in (("decimation", "decimation", int), ("transformsDecimation", "transforms_decimation",
-                                                                      int), ("compression", "compression", str)):
+    for attribute, key in (("decimation", "decimation"), ("transformsDecimation", "transforms_decimation")):
         if ours.get(attribute) is not None:
-            logging[key] = kind(ours.get(attribute))
+            logging[key] = _number(ours.get(attribute), int, f"{LOGGING_ANNOTATION} {attribute}", where)
+    if ours.get("compression") is not None:
+        logging["compression"] = ours.get("compression")
     if ours.get("channels") == "listed":
         logging["channels"] = [c.get("name") for c in ours
                                if isinstance(c.tag, str) and etree.QName(c).localname == "Channel"]
@@ -606,13 +697,20 @@ def _logging(root: etree._Element) -> dict[str, object]:
 # ---------------------------------------------------------------------------------------- the scenario
 
 
+def _toml_string(text: str) -> str:
+    """A TOML basic string: every character as it is but the quote, the backslash and the control characters,
+    which are escaped (json.dumps would write a character beyond the BMP as surrogates, which TOML refuses)."""
+    escaped = "".join(f"\\u{ord(c):04x}" if c in '"\\' or ord(c) < 0x20 or ord(c) == 0x7F else c for c in text)
+    return f'"{escaped}"'
+
+
 def _toml(value: object) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, (int, float)):
         return repr(value)
     if isinstance(value, str):
-        return json.dumps(value)
+        return _toml_string(value)
     return "[" + ", ".join(_toml(v) for v in value) + "]"
 
 
@@ -620,21 +718,21 @@ def _scenario_text(ssp_path: Path, name: str, description: str, seed: int, exper
                    elements: list[Element], values: dict[str, tuple[dict, dict]], connections: list[tuple[str, str]],
                    validate: bool) -> str:
     lines = [f"# {ssp_path.name} (hexapod run SYSTEM.ssp): the scenario its SystemStructure.ssd describes",
-             f"name = {json.dumps(name)}", f"description = {json.dumps(description)}", f"seed = {seed}", "",
+             f"name = {_toml_string(name)}", f"description = {_toml_string(description)}", f"seed = {seed}", "",
              "[experiment]"]
     lines += [f"{key} = {_toml(value)}" for key, value in experiment.items()]
     for element in elements:
         parameters, inputs = values[element.config_name]
-        lines += ["", f"[components.{element.config_name}]", f"fmu = {json.dumps(element.fmu)}"]
+        lines += ["", f"[components.{element.config_name}]", f"fmu = {_toml_string(element.fmu)}"]
         if not validate:
             lines.append("validate = false")
         for section, table in (("parameters", parameters), ("inputs", inputs)):
             if table:
                 lines += ["", f"[components.{element.config_name}.{section}]"]
-                lines += [f"{json.dumps(key)} = {_toml(value)}" for key, value in table.items()]
+                lines += [f"{_toml_string(key)} = {_toml(value)}" for key, value in table.items()]
     lines += ["", "[logging]"] + [f"{key} = {_toml(value)}" for key, value in logging.items()]
     for source, target in connections:
-        lines += ["", "[[connections]]", f"from = {json.dumps(source)}", f"to = {json.dumps(target)}"]
+        lines += ["", "[[connections]]", f"from = {_toml_string(source)}", f"to = {_toml_string(target)}"]
     return "\n".join(lines) + "\n"
 
 
@@ -642,8 +740,13 @@ def _elements(system: etree._Element, container: _Container, validate: bool, ssp
               where: str) -> list[Element]:
     elements: list[Element] = []
     taken: set[str] = set()
+    names: set[str] = set()
     for node in system.findall("ssd:Elements/ssd:Component", NS):
-        name = node.get("name")
+        name = _required(node, "name", where)
+        if name in names:
+            raise ScenarioError(where, "", f"two components are named '{name}'; a connection could not tell them "
+                                           "apart")
+        names.add(name)
         kind = node.get("type", FMU_TYPE)
         if kind != FMU_TYPE:
             what = "a referenced SSD (a nested system)" if "ssp" in kind else kind
@@ -653,7 +756,7 @@ def _elements(system: etree._Element, container: _Container, validate: bool, ssp
             raise ScenarioError(where, "", f"component {name} asks for the {node.get('implementation')} interface; "
                                            "this master runs FMI 3.0 Co-Simulation FMUs")
         registry = _registry_component(node)
-        fmu = registry if registry is not None else str(container.fmu(node.get("source")))
+        fmu = registry if registry is not None else str(container.fmu(_required(node, "source", where)))
         config_name = _identifier(name, taken)
         taken.add(config_name)
         element = Element(name, config_name, fmu, _connectors(node))
@@ -699,28 +802,30 @@ def scenario_for_ssp(ssp_path: Path, step_s: float | None = None, stop_s: float 
         if etree.QName(root).localname != "SystemStructureDescription" or root.get("version") != "1.0":
             raise ScenarioError(where, "", f"SSD version {root.get('version')!r}: this importer reads SSP 1.0")
         system = root.find("ssd:System", NS)
+        if system is None:
+            raise ScenarioError(where, "", "the SSD has no ssd:System")
         _refuse_unsupported(system, where)
         warnings: list[str] = [] if validate else [f"{where}: --no-validate: its SSD and SSV files are read without "
                                                    "checking them against the SSP 1.0 schemas"]
-        ssp_units = _units(root)
+        ssp_units = _units(root, where)
         elements = _elements(system, container, validate, ssp_units, where)
         _system_values(system, elements, container, validate, ssp_units, warnings)
     finally:
         container.close()
     for element in elements:
         _read_variables(element, validate, where)
-        _check_connectors(element, ssp_units, where)
+        _check_connectors(element, ssp_units, where, warnings)
         if element.config_name != element.name:
             warnings.append(f"{where}: the component '{element.name}' is '{element.config_name}' here (scenario "
                             "component names are identifiers)")
     values = {e.config_name: _scenario_values(e, ssp_units, warnings) for e in elements}
     connections = _merged(_connections(system, {e.name: e for e in elements}, where))
-    experiment = _experiment(root, elements, step_s, stop_s, where)
+    experiment = _experiment(root, elements, step_s, stop_s, where, warnings)
     ours = _annotation(root.find("ssd:DefaultExperiment", NS), EXPERIMENT_ANNOTATION, "Experiment") \
         if root.find("ssd:DefaultExperiment", NS) is not None else None
-    seed = int(ours.get("seed", 0)) if ours is not None else 0
+    seed = _number(ours.get("seed", "0"), int, "seed", where) if ours is not None else 0
     name = _identifier(ssp_path.stem, set())
-    logging = _logging(root)
+    logging = _logging(root, where)
     if "channels" in logging and any(e.fmu not in COMPONENTS for e in elements):
         del logging["channels"]                  # named after the registry's channel groups, which this run lacks
         warnings.append(f"{where}: the export's list of log channels is not used: not every component runs as "

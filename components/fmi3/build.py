@@ -38,8 +38,8 @@ def repository_root() -> Path:
 
 
 def fmu_directory() -> Path:
-    """Where built FMUs go: $HEXAPOD_FMU_DIR or <repository>/fmus."""
-    return Path(os.environ.get("HEXAPOD_FMU_DIR", repository_root() / "fmus"))
+    """Where built FMUs go: $HEXAPOD_FMU_DIR (made absolute; empty counts as unset) or <repository>/fmus."""
+    return Path(os.environ.get("HEXAPOD_FMU_DIR") or repository_root() / "fmus").absolute()
 
 
 @dataclass(frozen=True)

@@ -38,6 +38,12 @@ MAX_FMU_UNPACKED_BYTES = 2**30
 MAX_FMU_FILES = 10_000
 
 
+def _unit(variable: object) -> str | None:
+    """A Float variable's unit: its own attribute, else its declared type's (FMI 3.0; FMPy keeps them apart)."""
+    declared = getattr(variable, "declaredType", None)
+    return variable.unit or (getattr(declared, "unit", None) if declared is not None else None)
+
+
 @dataclass(frozen=True)
 class VariableRef:
     """One variable as the model description declares it (its shape with the structural parameters' values)."""
@@ -143,7 +149,7 @@ def variable_refs(description: ModelDescription,
         items = ({item.name: int(item.value) for item in v.declaredType.items}
                  if v.type == "Enumeration" and v.declaredType is not None else None)
         refs[v.name] = VariableRef(v.name, v.valueReference, v.type, v.causality, v.variability, tuple(shape),
-                                   v.unit if v.type in ("Float64", "Float32") else None, v.start, v.description,
+                                   _unit(v) if v.type in ("Float64", "Float32") else None, v.start, v.description,
                                    bound(v.min) if v.min is not None else None,
                                    bound(v.max) if v.max is not None else None, items,
                                    bool(getattr(v, "clocks", None)))

@@ -129,11 +129,19 @@ def test_a_partly_bound_array_is_refused_by_name(exported, tmp_path):
 
 
 @pytest.mark.slow
-def test_the_exported_ssd_validates_against_the_ssp_schema(exported):
-    from cosim.ssp_import import check_schema
+def test_the_exported_ssd_and_its_parameter_sets_validate_against_the_ssp_schemas(exported):
+    """Read back from the archive, independently of the export's own check: the SSD against the SSD schema and
+    each inline parameter set (which that schema takes as any content) against the SSV schema."""
+    from lxml import etree
+
+    from cosim.ssp_import import NS, check_schema
 
     with zipfile.ZipFile(exported) as archive:
-        check_schema(archive.read("SystemStructure.ssd"), "SystemStructureDescription.xsd", "the export")
+        root = check_schema(archive.read("SystemStructure.ssd"), "SystemStructureDescription.xsd", "the export")
+    sets = root.findall(".//ssd:ParameterValues/ssv:ParameterSet", NS)
+    assert len(sets) == 2
+    for parameter_set in sets:
+        check_schema(etree.tostring(parameter_set), "SystemStructureParameterValues.xsd", "an inline set")
 
 
 @pytest.mark.slow

@@ -1,8 +1,9 @@
-"""SSP import (`hexapod run SYSTEM.ssp`, cosim/ssp_import.py) on SSPs written by hand to the SSP 1.0 schema in the
-layouts other tools write: OMSimulator's (FMUs as resources/0001_<name>.fmu, a system-level SSV file with
-`Element.variable` names, its FixedStepMaster annotation for the step) and a plain one (inline parameter sets, a
-prefixed binding, units). The FMUs are tests/fmus/all_types, whose outputs are closed forms of their parameters and
-inputs (all_types.c), so each expected value below follows from the FMU's equations, not from our master."""
+"""SSP import (`hexapod run SYSTEM.ssp`, cosim/ssp_import.py) on SSPs another tool wrote (pyssp-standard, a
+library for writing SSP files) and on SSPs written by hand to the SSP 1.0 schema in OMSimulator's layout (FMUs as
+resources/0001_<name>.fmu, system-level SSV files with `Element.variable` names and a prefix, inline sets on a
+component, units, its FixedStepMaster annotation for the step). The FMUs are tests/fmus/all_types, whose outputs are
+closed forms of their parameters and inputs (all_types.c), so each expected value below follows from the FMU's
+equations, not from our master."""
 
 from __future__ import annotations
 
@@ -76,18 +77,17 @@ OMS_SSD = HEADER + """
       <ssd:Connection startElement="Source 1" startConnector="y_bin" endElement="B" endConnector="u_bin"/>
       <ssd:Connection startElement="Source 1" startConnector="y_enum" endElement="B" endConnector="u_enum"/>
     </ssd:Connections>
-  </ssd:System>
-  <ssd:Units>
-    <ssc:Unit name="ms_as_s"><ssc:BaseUnit s="1"/></ssc:Unit>
-  </ssd:Units>
-  <ssd:DefaultExperiment startTime="0" stopTime="0.2">
     <ssd:Annotations>
       <ssc:Annotation type="org.openmodelica">
         <oms:Annotations><oms:SimulationInformation><oms:FixedStepMaster description="oms-ma" stepSize="0.02"/>
         </oms:SimulationInformation></oms:Annotations>
       </ssc:Annotation>
     </ssd:Annotations>
-  </ssd:DefaultExperiment>
+  </ssd:System>
+  <ssd:Units>
+    <ssc:Unit name="ms_as_s"><ssc:BaseUnit s="1"/></ssc:Unit>
+  </ssd:Units>
+  <ssd:DefaultExperiment startTime="0" stopTime="0.2"/>
 </ssd:SystemStructureDescription>
 """
 
@@ -153,7 +153,8 @@ def test_an_omsimulator_style_ssp_runs_as_its_fmus_equations_say(oms_ssp, tmp_pa
     assert list(b["echo_str"][1:]) == [f"from the SSD {i}" for i in k[1:]] == list(a["y_str"][1:])
     assert bytes(a["y_bin"][0])[:4] == bytes.fromhex("DEADBEEF") and list(b["echo_bin"][1:]) == list(a["y_bin"][1:])
     assert list(b["echo_enum"][1:]) == list(a["y_enum"][1:]) and a["y_enum"][0] == 3       # p_enum = Blue = 3
-    assert a["y_event"][-1] == 1                                          # event_time 0.05 s was crossed once
+    # event_time = 0.05 s (the FMU's own is 0.1234 s): crossed in the step from 0.04 to 0.06 s, once
+    assert list(a["y_event"]) == [0, 0, 0] + [1] * 8
 
 
 def test_an_unpacked_folder_and_a_bare_ssd_run_the_same(oms_ssp, tmp_path):
@@ -229,6 +230,18 @@ CASES = {
                                  '<ssv:Parameter name="u_f64"><ssv:Real value="1"/></ssv:Parameter>'
                                  '<ssv:Parameter name="y_arr[0]"><ssv:Real value="1"/></ssv:Parameter>'),
                          "y_arr is an output; this importer sets parameters and inputs"),
+    "duplicate names": (_broken(BASE, '<ssd:Component name="B" ', '<ssd:Component name="Source 1" '),
+                        "two components are named 'Source 1'"),
+    "parameter connection": (_broken(BASE, '<ssd:Connector name="event_time" kind="parameter">',
+                                     '<ssd:Connector name="event_time" kind="parameter">') .replace(
+        FIRST_CONNECTION, '<ssd:Connection startElement="Source 1" startConnector="event_time" endElement="B" '
+                          'endConnector="p_f64"/>').replace(
+        '<ssd:Connector name="u_f64" kind="input">', '<ssd:Connector name="p_f64" kind="calculatedParameter">'),
+        "connector B.p_f64 is of kind calculatedParameter, but the FMU's p_f64 is parameter"),
+    "inline set": (_broken(BASE, '<ssv:String value="from the SSD"/>', '<ssv:Boolean value="True"/>'),
+                   "an inline ssv:ParameterSet: does not validate against the SSP 1.0 schema"),
+    "annotation number": (_broken(BASE, 'stepSize="0.02"', 'stepSize="1 ms"'),
+                          "OMSimulator's FixedStepMaster stepSize = '1 ms' is not a number"),
     "missing fmu": (_broken(BASE, "resources/0001_all_types.fmu", "resources/nothing.fmu"),
                     "'resources/nothing.fmu' is not in the archive"),
     "web uri": (_broken(BASE, "resources/0001_all_types.fmu", "https://example.org/a.fmu"),
@@ -349,3 +362,135 @@ def test_an_export_of_foreign_fmus_with_enumerations_and_binaries_round_trips(al
     assert sorted(a) == sorted(b) == ["/a/outputs", "/b/outputs"]
     for topic in b:
         assert a[topic] == b[topic], topic
+
+
+NO_VALIDATE_CASES = {
+    "no system": (lambda ssd: ssd[:ssd.index("<ssd:System ")] + ssd[ssd.index("</ssd:System>") + 13:],
+                  "the SSD has no ssd:System"),
+    "no connector": (lambda ssd: ssd.replace('startConnector="y_str" ', ""),
+                     "an ssd:Connection has no startConnector attribute"),
+    "no source": (lambda ssd: ssd.replace('source="resources/0002_all_types.fmu"', ""),
+                  "an ssd:Component has no source attribute"),
+    "bad start": (lambda ssd: ssd.replace('startTime="0"', 'startTime="abc"'), "startTime = 'abc' is not a number"),
+    "inline real": (lambda ssd: ssd.replace('<ssv:Real value="4.25"/>', '<ssv:Real value="abc"/>'),
+                    "parameter p_f64 = 'abc' is not a number"),
+    "inline kind": (lambda ssd: ssd.replace('<ssv:Real value="4.25"/>', '<ssv:Float value="1"/>'),
+                    "the parameter 'p_f64' has no value of an SSP 1.0 type"),
+}
+
+
+@pytest.mark.parametrize("case", list(NO_VALIDATE_CASES))
+def test_without_the_schema_check_a_broken_ssd_is_still_one_clear_error(case, all_types_fmu, tmp_path):
+    edit, message = NO_VALIDATE_CASES[case]
+    path = _archive(tmp_path / "broken.ssp", edit(BASE), all_types_fmu, {"resources/root.ssv": ROOT_SSV,
+                                                                         "resources/b.ssv": B_SSV})
+    with pytest.raises(ScenarioError) as raised:
+        scenario_for_ssp(path, validate=False)
+    assert message in str(raised.value)
+
+
+def test_a_damaged_member_and_a_read_only_cache_are_named(oms_ssp, tmp_path, monkeypatch):
+    damaged = tmp_path / "damaged.ssp"
+    data = bytearray(oms_ssp.read_bytes())
+    with zipfile.ZipFile(oms_ssp) as archive:
+        info = archive.getinfo("resources/0001_all_types.fmu")
+    start = info.header_offset + 30 + len(info.filename) + len(info.extra) + 100
+    data[start:start + 64] = bytes(64)                        # inside the stored FMU: its CRC no longer matches
+    damaged.write_bytes(bytes(data))
+    with pytest.raises(ScenarioError, match="'resources/0001_all_types.fmu' is damaged in the archive"):
+        scenario_for_ssp(damaged)
+    not_a_folder = tmp_path / "file"
+    not_a_folder.write_text("")
+    monkeypatch.setenv("HEXAPOD_FMU_DIR", str(not_a_folder))
+    with pytest.raises(ScenarioError, match="cannot be unpacked into .*; set HEXAPOD_FMU_DIR to a writable folder"):
+        scenario_for_ssp(oms_ssp)
+
+
+def test_fmus_beside_the_archive_and_by_file_uri(all_types_fmu, tmp_path):
+    beside = tmp_path / "all_types.fmu"
+    beside.write_bytes(all_types_fmu.read_bytes())
+    ssd = (BASE.replace('source="resources/0001_all_types.fmu"', 'source="../all_types.fmu"')
+           .replace('source="resources/0002_all_types.fmu"', f'source="file://{beside}"'))
+    path = _archive(tmp_path / "beside.ssp", ssd, all_types_fmu, {"resources/root.ssv": ROOT_SSV,
+                                                                  "resources/b.ssv": B_SSV}, fmus=())
+    scenario = scenario_for_ssp(path)[0]
+    assert [c.fmu for c in scenario.components] == [str(beside.resolve()), str(beside)]
+
+
+def test_the_log_records_the_scenario_the_ssp_amounts_to(oms_ssp, tmp_path):
+    from cosim.scenario import parse_scenario
+
+    system = system_for_ssp(oms_ssp)
+    log = read_log(run_scenario(system, log_path=tmp_path / "run.mcap").log_path)
+    text = log.metadata["scenario"]["text"]
+    assert text == system.scenario.text and "[components.Source_1.parameters]" in text
+    again = parse_scenario(text, "again.toml")
+    assert again.components == system.scenario.components and again.connections == system.scenario.connections
+
+
+def test_text_beyond_the_basic_plane_and_a_step_that_does_not_fit(oms_ssp, all_types_fmu, tmp_path):
+    ssd = (BASE.replace('<ssv:String value="from the SSD"/>', '<ssv:String value="smile \U0001f600"/>')
+           .replace('stepSize="0.02"', 'stepSize="0.03"'))
+    path = _archive(tmp_path / "odd.ssp", ssd, all_types_fmu, {"resources/root.ssv": ROOT_SSV,
+                                                               "resources/b.ssv": B_SSV})
+    scenario, warnings = scenario_for_ssp(path)
+    assert scenario.components[0].parameters["p_str"] == "smile \U0001f600"
+    assert scenario.experiment.step_s == pytest.approx(0.2 / 7)              # 0.03 shortened to fit 0.2 s
+    assert any("the step 0.03 s does not divide the run" in w for w in warnings)
+    kept = scenario_for_ssp(path, stop_s=0.2)[0]                             # --stop-time: the step is kept
+    assert kept.experiment.step_s == 0.03 and kept.experiment.stop_s == pytest.approx(0.21)
+
+
+def test_a_scaled_unit_on_a_variable_without_one_is_a_warning(all_types_fmu, tmp_path):
+    ssd = (BASE.replace('<ssd:Connector name="u_f64" kind="input"><ssc:Real/>',
+                        '<ssd:Connector name="u_f64" kind="input"><ssc:Real unit="mm"/>')
+           .replace("</ssd:Units>", '<ssc:Unit name="mm"><ssc:BaseUnit m="1" factor="0.001"/></ssc:Unit></ssd:Units>'))
+    path = _archive(tmp_path / "mm.ssp", ssd, all_types_fmu, {"resources/root.ssv": ROOT_SSV,
+                                                              "resources/b.ssv": B_SSV})
+    warnings = scenario_for_ssp(path)[1]
+    assert any("connector B.u_f64 is in mm, which the SSD scales from SI, but the FMU's variable has no unit" in w
+               for w in warnings)
+
+
+def test_an_ssp_written_by_pyssp_standard_runs(all_types_fmu, tmp_path):
+    """pyssp-standard (another project's SSP writer) writes the SSD and an SSV; the run follows the FMU's equations
+    with the SSV's values."""
+    from pyssp_standard.common_content_ssc import TypeInteger, TypeReal
+    from pyssp_standard.ssd import Component, Connection, Connector, DefaultExperiment, ParameterBinding, System
+    from pyssp_standard.ssp import SSP
+    from pyssp_standard.ssv import SSV
+
+    target = tmp_path / "made.ssp"
+    with SSP(target, mode="w") as ssp:
+        ssp.add_resource(all_types_fmu)
+        with SSV(ssp.unpacked_path / "resources" / "values.ssv", mode="w") as ssv:
+            ssv.version, ssv.name = "1.0", "values"
+            ssv.add_parameter("A.event_time", "Real", value=0.045, unit="s")   # its Real needs a unit
+            ssv.add_parameter("B.p_i32", "Integer", value=1000)
+        with ssp.system_structure as ssd:
+            ssd.name, ssd.version = "made_by_pyssp", "1.0"
+            system = System(name="root")
+            for name, connectors in (("A", [("y_f64", "output", TypeReal(None)), ("y_i32", "output", TypeInteger())]),
+                                     ("B", [("u_f64", "input", TypeReal(None)), ("u_i32", "input", TypeInteger())])):
+                component = Component()
+                component.name, component.source = name, "resources/all_types.fmu"
+                component.component_type = "application/x-fmu-sharedlibrary"
+                component.connectors = [Connector(name=n, kind=k, type_=t) for n, k, t in connectors]
+                system.elements.append(component)
+            system.connections = [Connection(start_element="A", start_connector=c, end_element="B",
+                                             end_connector=c.replace("y_", "u_")) for c in ("y_f64", "y_i32")]
+            system.parameter_bindings = [ParameterBinding(source="resources/values.ssv")]
+            ssd.system = system
+            experiment = DefaultExperiment()
+            experiment.start_time, experiment.stop_time = 0.0, 0.2
+            ssd.default_experiment = experiment
+    with zipfile.ZipFile(target) as archive:
+        assert 'generationTool="pyssp_standard"' in archive.read("SystemStructure.ssd").decode()
+    system = system_for_ssp(target)
+    assert system.scenario.experiment.step_s == 0.01                     # all_types' default step: SSP 1.0 has none
+    log = read_log(run_scenario(system, log_path=tmp_path / "run.mcap").log_path)
+    a, b = log.series["/A/outputs"], log.series["/B/outputs"]
+    k = np.arange(len(a.times_s))
+    assert list(a["y_event"][:7]) == [0, 0, 0, 0, 0, 1, 1]                   # event_time 0.045 s (its own: 0.1234)
+    np.testing.assert_array_equal(b["y_f64"][1:], 2.5 * b.times_s[1:] + a["y_f64"][1:])    # p_f64 its start
+    np.testing.assert_array_equal(b["y_i32"][1:], 1000 + a["y_i32"][1:] + k[1:])
