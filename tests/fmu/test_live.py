@@ -129,5 +129,7 @@ def test_the_live_view_gets_an_early_ends_last_point_and_a_failures_event(system
 
     live = _Recorder()
     with pytest.raises(RuntimeError):
-        run_scenario(system, 1.0, log=False, live=live, controller=fails)
+        run_scenario(system, 1.0, tmp_path / "failed.mcap", live=live, controller=fails)
     assert [(e.kind, e.detail) for e in live.received] == [("error", "a controller's bug")]
+    logged = read_log(tmp_path / "failed.mcap").events                        # and the log has it too
+    assert [(e["kind"], e["detail"]) for e in logged] == [("error", "a controller's bug")]

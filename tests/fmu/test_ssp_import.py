@@ -242,6 +242,15 @@ CASES = {
                    "an inline ssv:ParameterSet: does not validate against the SSP 1.0 schema"),
     "annotation number": (_broken(BASE, 'stepSize="0.02"', 'stepSize="1 ms"'),
                           "OMSimulator's FixedStepMaster stepSize = '1 ms' is not a number"),
+    "element past the end": (_broken(BASE, FIRST_CONNECTION, FIRST_CONNECTION.replace("y_arr[2]", "y_arr[5]")),
+                             "connection end Source 1.y_arr[5]: Source 1 has no variable 'y_arr[5]'"),
+    "scaled connector unit": (_broken(BASE, 'kind="parameter"><ssc:Real unit="ms_as_s"/>',
+                                      'kind="parameter"><ssc:Real unit="ms"/>').replace(
+        "</ssd:Units>", '<ssc:Unit name="ms"><ssc:BaseUnit s="1" factor="0.001"/></ssc:Unit></ssd:Units>'),
+        "connector Source 1.event_time is in ms, the FMU's event_time in s"),
+    "parameter unit": (_broken(BASE, '<ssv:Real value="0.05" unit="s"/>', '<ssv:Real value="50" unit="ms"/>').replace(
+        "</ssd:Units>", '<ssc:Unit name="ms"><ssc:BaseUnit s="1" factor="0.001"/></ssc:Unit></ssd:Units>'),
+        "parameter Source 1.event_time is in ms, the FMU's event_time in s; this importer converts no units"),
     "missing fmu": (_broken(BASE, "resources/0001_all_types.fmu", "resources/nothing.fmu"),
                     "'resources/nothing.fmu' is not in the archive"),
     "web uri": (_broken(BASE, "resources/0001_all_types.fmu", "https://example.org/a.fmu"),
@@ -295,6 +304,10 @@ def test_run_an_ssp_as_a_user_types_it(oms_ssp, all_types_fmu, tmp_path):
     failed = hexapod("run", str(broken), "--no-log")
     assert failed.returncode == 1 and "nested systems" in failed.stderr and "Traceback" not in failed.stderr
 
+
+OMS_STEP = """<ssd:Annotations><ssc:Annotation type="org.openmodelica"><oms:Annotations><oms:SimulationInformation>
+<oms:FixedStepMaster description="oms-ma" stepSize="0.02"/></oms:SimulationInformation></oms:Annotations>
+</ssc:Annotation></ssd:Annotations>"""
 
 TWO_TOML = """
 [experiment]
@@ -356,6 +369,16 @@ def test_an_export_of_foreign_fmus_with_enumerations_and_binaries_round_trips(al
     assert '<ssc:Enumeration name="a.y_enum"' in ssd and '<ssv:Enumeration value="Blue"' in ssd
     assert '<ssv:Binary value="0badcafe"' in ssd and "<ssc:Binary" in ssd
     imported = system_for_ssp(archive)
+    assert scenario_for_ssp(archive, step_s=0.05)[0].experiment.step_s == 0.05     # --step over our annotation
+    both = tmp_path / "both.ssp"
+    with zipfile.ZipFile(archive) as opened, zipfile.ZipFile(both, "w") as target:
+        for name in opened.namelist():
+            data = opened.read(name)
+            if name == "SystemStructure.ssd":
+                data = data.decode().replace("</ssd:System>", OMS_STEP + "</ssd:System>").replace(
+                    "<ssd:SystemStructureDescription ", '<ssd:SystemStructureDescription xmlns:oms="urn:oms" ').encode()
+            target.writestr(name, data)
+    assert scenario_for_ssp(both)[0].experiment.step_s == 0.01      # our annotation (0.01) over OMSimulator's 0.02
     ours = run_scenario(system, log_path=tmp_path / "toml.mcap").log_path
     theirs = run_scenario(imported, log_path=tmp_path / "ssp.mcap").log_path
     a, b = log_messages(theirs), log_messages(ours)
@@ -429,12 +452,12 @@ def test_the_log_records_the_scenario_the_ssp_amounts_to(oms_ssp, tmp_path):
 
 
 def test_text_beyond_the_basic_plane_and_a_step_that_does_not_fit(oms_ssp, all_types_fmu, tmp_path):
-    ssd = (BASE.replace('<ssv:String value="from the SSD"/>', '<ssv:String value="smile \U0001f600"/>')
+    ssd = (BASE.replace('<ssv:String value="from the SSD"/>', '<ssv:String value="smile \U0001f600 back\\slash"/>')
            .replace('stepSize="0.02"', 'stepSize="0.03"'))
     path = _archive(tmp_path / "odd.ssp", ssd, all_types_fmu, {"resources/root.ssv": ROOT_SSV,
                                                                "resources/b.ssv": B_SSV})
     scenario, warnings = scenario_for_ssp(path)
-    assert scenario.components[0].parameters["p_str"] == "smile \U0001f600"
+    assert scenario.components[0].parameters["p_str"] == "smile \U0001f600 back\\slash"
     assert scenario.experiment.step_s == pytest.approx(0.2 / 7)              # 0.03 shortened to fit 0.2 s
     assert any("the step 0.03 s does not divide the run" in w for w in warnings)
     kept = scenario_for_ssp(path, stop_s=0.2)[0]                             # --stop-time: the step is kept
@@ -494,3 +517,18 @@ def test_an_ssp_written_by_pyssp_standard_runs(all_types_fmu, tmp_path):
     assert list(a["y_event"][:7]) == [0, 0, 0, 0, 0, 1, 1]                   # event_time 0.045 s (its own: 0.1234)
     np.testing.assert_array_equal(b["y_f64"][1:], 2.5 * b.times_s[1:] + a["y_f64"][1:])    # p_f64 its start
     np.testing.assert_array_equal(b["y_i32"][1:], 1000 + a["y_i32"][1:] + k[1:])
+
+
+def test_element_connections_merge_only_when_they_carry_a_whole_array_in_order():
+    from types import SimpleNamespace
+
+    from cosim.ssp_import import _merged
+
+    def element(name: str, count: int) -> SimpleNamespace:
+        return SimpleNamespace(config_name=name, variables={"y": SimpleNamespace(count=count),
+                                                            "u": SimpleNamespace(count=count)})
+
+    a, b = element("a", 2), element("b", 2)
+    assert _merged([(a, "y", 0, b, "u", 0), (a, "y", 1, b, "u", 1)]) == [("a.y", "b.u")]
+    assert _merged([(a, "y", 0, b, "u", 1), (a, "y", 1, b, "u", 0)]) == [("a.y[0]", "b.u[1]"), ("a.y[1]", "b.u[0]")]
+    assert _merged([(a, "y", 0, b, "u", 0)]) == [("a.y[0]", "b.u[0]")]

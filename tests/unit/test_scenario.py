@@ -136,3 +136,15 @@ def test_a_name_of_200_bytes_is_accepted():
 def test_a_printable_unicode_name_is_accepted():
     name = "s\u00e9quence_\u6b65\u884c"
     assert parse_scenario(f'name = "{name}"\n' + VALID.split("\n", 1)[1]).name == name
+
+
+@pytest.mark.parametrize("text, endpoint", [
+    ("c.x", ("c", "x", None)), ("c.x[3]", ("c", "x", 3)), ("c.body.frame_a.r", ("c", "body.frame_a.r", None)),
+    ("c.a[1].b[2]", ("c", "a[1].b", 2)), ("c.der(x)", ("c", "der(x)", None))])
+def test_an_endpoint_takes_fmi_names_and_the_last_index(text, endpoint):
+    """The variable is everything after the first dot (FMI names have dots and brackets); only a last [i] is an
+    index (resolve reads x[1] as a scalar of that name where the FMU has no array x)."""
+    from cosim.scenario import TomlTable, parse_endpoint
+
+    found = parse_endpoint(text, TomlTable({}, "s.toml"), "from")
+    assert (found.component, found.variable, found.index) == endpoint
