@@ -169,7 +169,7 @@ class _Container:
         if name.startswith("/"):
             return Path(name)
         normal = posixpath.normpath(name)
-        if self.archive is not None and parts.scheme == "" and not normal.startswith("../"):
+        if self.archive is not None and not normal.startswith("../"):
             return normal
         return Path(os.path.normpath(self.base / normal)).resolve()
 
@@ -287,9 +287,12 @@ def _describe(connection: etree._Element) -> str:
     return f"{start} -> {end}"
 
 
-def _connectors(element: etree._Element) -> dict[str, Connector]:
-    connectors = {}
+def _connectors(element: etree._Element, where: str) -> dict[str, Connector]:
+    connectors: dict[str, Connector] = {}
     for c in element.findall("ssd:Connectors/ssd:Connector", NS):
+        if c.get("name") in connectors:
+            raise ScenarioError(where, "", f"component {element.get('name')} has two connectors named "
+                                           f"'{c.get('name')}'")
         typed = next((t for t in c if isinstance(t.tag, str) and t.tag.startswith(f"{{{SSC_NS}}}")), None)
         kind = etree.QName(typed).localname if typed is not None else None
         connectors[c.get("name")] = Connector(c.get("name"), c.get("kind"), kind,
@@ -667,7 +670,11 @@ def _experiment(root: etree._Element, elements: list[Element], step_s: float | N
                             f"it runs at {fitted:.10g} s (give --step to keep a step and move the stop instead)")
         step = fitted
     else:                                      # as for a scenario: the step is kept, the stop moves up to its grid
-        stop = start + math.ceil((stop - start) / step - 1e-9) * step
+        moved = start + math.ceil((stop - start) / step - 1e-9) * step
+        if stop_s is None and abs(moved - stop) > 1e-9 * step:
+            warnings.append(f"{where}: the stop time {stop:g} s is off the {step:g} s step's grid; the run stops at "
+                            f"{moved:.10g} s")
+        stop = moved
     experiment: dict[str, object] = {"start": start, "stop": stop, "step": step}
     if ours is not None:
         if ours.get("algorithm"):
@@ -759,7 +766,7 @@ def _elements(system: etree._Element, container: _Container, validate: bool, ssp
         fmu = registry if registry is not None else str(container.fmu(_required(node, "source", where)))
         config_name = _identifier(name, taken)
         taken.add(config_name)
-        element = Element(name, config_name, fmu, _connectors(node))
+        element = Element(name, config_name, fmu, _connectors(node, where))
         element.values = _bindings(node, container, validate, ssp_units)
         elements.append(element)
     if not elements:

@@ -189,6 +189,7 @@ SOURCE_1 = ('<ssd:Component name="Source 1" type="application/x-fmu-sharedlibrar
             'source="resources/0001_all_types.fmu">')
 FIRST_CONNECTION = ('<ssd:Connection startElement="Source 1" startConnector="y_arr[2]" endElement="B" '
                     'endConnector="u_f64"/>')
+Y_STR = '<ssd:Connector name="y_str" kind="output"><ssc:String/></ssd:Connector>'
 CASES = {
     "schema": (_broken(BASE, '<ssd:Component name="B" ', '<ssd:Component '),
                "does not validate against the SSP 1.0 schema (SystemStructureDescription.xsd): line"),
@@ -251,6 +252,8 @@ CASES = {
     "parameter unit": (_broken(BASE, '<ssv:Real value="0.05" unit="s"/>', '<ssv:Real value="50" unit="ms"/>').replace(
         "</ssd:Units>", '<ssc:Unit name="ms"><ssc:BaseUnit s="1" factor="0.001"/></ssc:Unit></ssd:Units>'),
         "parameter Source 1.event_time is in ms, the FMU's event_time in s; this importer converts no units"),
+    "two connectors of a name": (_broken(BASE, Y_STR, Y_STR + Y_STR.replace("String", "Real")),
+                                 "component Source 1 has two connectors named 'y_str'"),
     "missing fmu": (_broken(BASE, "resources/0001_all_types.fmu", "resources/nothing.fmu"),
                     "'resources/nothing.fmu' is not in the archive"),
     "web uri": (_broken(BASE, "resources/0001_all_types.fmu", "https://example.org/a.fmu"),
@@ -433,7 +436,9 @@ def test_fmus_beside_the_archive_and_by_file_uri(all_types_fmu, tmp_path):
     beside = tmp_path / "all_types.fmu"
     beside.write_bytes(all_types_fmu.read_bytes())
     ssd = (BASE.replace('source="resources/0001_all_types.fmu"', 'source="../all_types.fmu"')
-           .replace('source="resources/0002_all_types.fmu"', f'source="file://{beside}"'))
+           .replace('source="resources/0002_all_types.fmu"', f'source="file://{beside}"')
+           .replace('<ssd:ParameterBinding source="resources/b.ssv"',
+                    '<ssd:ParameterBinding source="file:resources/b.ssv"'))          # a relative file: URI
     path = _archive(tmp_path / "beside.ssp", ssd, all_types_fmu, {"resources/root.ssv": ROOT_SSV,
                                                                   "resources/b.ssv": B_SSV}, fmus=())
     scenario = scenario_for_ssp(path)[0]
@@ -462,6 +467,9 @@ def test_text_beyond_the_basic_plane_and_a_step_that_does_not_fit(oms_ssp, all_t
     assert any("the step 0.03 s does not divide the run" in w for w in warnings)
     kept = scenario_for_ssp(path, stop_s=0.2)[0]                             # --stop-time: the step is kept
     assert kept.experiment.step_s == 0.03 and kept.experiment.stop_s == pytest.approx(0.21)
+    stepped, warnings = scenario_for_ssp(path, step_s=0.03)                  # --step: kept, the stop moves, said
+    assert stepped.experiment.stop_s == pytest.approx(0.21)
+    assert any("the stop time 0.2 s is off the 0.03 s step's grid; the run stops at 0.21 s" in w for w in warnings)
 
 
 def test_a_scaled_unit_on_a_variable_without_one_is_a_warning(all_types_fmu, tmp_path):
