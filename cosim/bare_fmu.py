@@ -25,13 +25,20 @@ from components.fmi3.importer import read_description
 from cosim.scenario import MAX_STEP_S, MIN_STEP_S, Scenario, parse_scenario
 
 
+def fmu_default_step(description: object) -> float | None:
+    """The step an FMU proposes: its Co-Simulation fixedInternalStepSize, else its DefaultExperiment's stepSize."""
+    fixed = description.coSimulation.fixedInternalStepSize if description.coSimulation else None
+    experiment = description.defaultExperiment
+    given = fixed if fixed is not None else (experiment.stepSize if experiment is not None else None)
+    return float(given) if given is not None else None
+
+
 def default_experiment(description: object) -> tuple[float, float, float]:
     """(start, stop, communication step) in seconds, as `fmpy simulate` takes them."""
     experiment = description.defaultExperiment
     start = float(experiment.startTime) if experiment is not None and experiment.startTime is not None else 0.0
     stop = float(experiment.stopTime) if experiment is not None and experiment.stopTime is not None else start + 1.0
-    fixed = description.coSimulation.fixedInternalStepSize if description.coSimulation else None
-    given = fixed if fixed is not None else (experiment.stepSize if experiment is not None else None)
+    given = fmu_default_step(description)
     if given is not None:
         step = float(given)
         while (stop - start) / step > 1000:
@@ -48,6 +55,24 @@ def on_grid(start_s: float, stop_s: float, step_s: float) -> float:
     if abs(steps - round(steps)) <= 1e-9 * max(1.0, steps):
         return step_s
     return (stop_s - start_s) / math.ceil(steps)
+
+
+def fit_to_grid(where: str, start_s: float, stop_s: float, step_s: float, keep_step: bool,
+                keys: tuple[str, str] = ("--stop-time", "--step")) -> tuple[float, float]:
+    """(stop, step) of a run on one grid t0 + n h, checked (finite, the step within bounds, the stop after the
+    start; ScenarioError at `keys`, the stop's and the step's): a kept step moves the stop up to its grid, as in
+    any run; otherwise the step is shortened to divide the run (`on_grid`)."""
+    for value, key in zip((stop_s, step_s), keys, strict=True):
+        if not math.isfinite(value):
+            raise ScenarioError(where, key, f"must be finite, got {value}")
+    if not MIN_STEP_S <= step_s <= MAX_STEP_S:
+        raise ScenarioError(where, keys[1], f"the communication step {step_s:g} s is outside {MIN_STEP_S:g} to "
+                                            f"{MAX_STEP_S:g} s; give one with --step")
+    if not stop_s > start_s:
+        raise ScenarioError(where, keys[0], f"the stop time {stop_s:g} s is not after the start, {start_s:g} s")
+    if keep_step:
+        return start_s + math.ceil((stop_s - start_s) / step_s - 1e-9) * step_s, step_s
+    return stop_s, on_grid(start_s, stop_s, step_s)
 
 
 def scenario_for_fmu(fmu_path: Path, step_s: float | None = None, stop_s: float | None = None,
@@ -67,20 +92,8 @@ def scenario_for_fmu(fmu_path: Path, step_s: float | None = None, stop_s: float 
         raise ScenarioError(where, "", "the FMU has no Co-Simulation interface; hexapod runs FMI 3.0 Co-Simulation "
                                        "FMUs only")
     start, stop, step = default_experiment(description)
-    stop = stop if stop_s is None else stop_s
-    step = step if step_s is None else step_s
-    for value, option in ((stop, "--stop-time"), (step, "--step")):
-        if not math.isfinite(value):
-            raise ScenarioError(where, option, f"must be finite, got {value}")
-    if not MIN_STEP_S <= step <= MAX_STEP_S:
-        raise ScenarioError(where, "--step", f"the communication step {step:g} s is outside {MIN_STEP_S:g} to "
-                                             f"{MAX_STEP_S:g} s; give one with --step")
-    if not stop > start:
-        raise ScenarioError(where, "--stop-time", f"the stop time {stop:g} s is not after the start, {start:g} s")
-    if step_s is None:
-        step = on_grid(start, stop, step)
-    else:                                  # the step given is kept: the stop moves up to its grid, as in any run
-        stop = start + math.ceil((stop - start) / step - 1e-9) * step
+    stop, step = fit_to_grid(where, start, stop if stop_s is None else stop_s, step if step_s is None else step_s,
+                             keep_step=step_s is not None)
     identifier = description.coSimulation.modelIdentifier
     text = (f"# {fmu_path.name} alone, with its default experiment (hexapod run MODEL.fmu)\n"
             f"[experiment]\nstart = {start!r}\nstop = {stop!r}\nstep = {step!r}\n\n"

@@ -158,7 +158,8 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
     setup_started = time.perf_counter()
     with Master(system, stop_s=stop.stop_s) as master:
         writer: McapLog | None = None
-        sinks: list[Publisher] = [live] if live is not None else []       # where points and events go
+        live_only: list[Publisher] = [live] if live is not None else []
+        sinks = live_only                                                # where points and events go
         try:
             with deferred_interrupts():
                 writer = open_log(system, master, log_path) if log else None
@@ -180,7 +181,7 @@ def run_scenario(system: System, stop_s: float | None = None, log_path: Path | N
                     _check_log_size(writer, expected, max_log_bytes)
                 except LogError:
                     writer = None                  # closed and removed: nothing of the run is in it
-                    sinks = [live] if live is not None else []
+                    sinks = live_only
                     raise
             metrics = LiveMetrics(system, sampler)
             started = time.perf_counter()

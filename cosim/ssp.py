@@ -20,12 +20,17 @@ import numpy as np
 from components.errors import HexapodError
 from cosim.files import partial_path, place, refuse_existing
 from cosim.scenario import Connection, Endpoint
-from cosim.ssp_import import COMPONENT_ANNOTATION, EXPERIMENT_ANNOTATION, LOGGING_ANNOTATION, check_schema
+from cosim.ssp_import import (
+    COMPONENT_ANNOTATION,
+    EXPERIMENT_ANNOTATION,
+    LOGGING_ANNOTATION,
+    check_schema,
+)
+from cosim.ssp_import import SSC_NS as SSC
+from cosim.ssp_import import SSD_NS as SSD
+from cosim.ssp_import import SSV_NS as SSV
 from cosim.system import ResolvedComponent, System
 
-SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
-SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
-SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 PARAMETER_SET = "scenario"
 #: FMI 3.0 type -> the SSP 1.0 connector and parameter type that holds it (SSP 1.0's Integer is 32-bit)
 _SSC_TYPES = {"Float64": "Real", "Float32": "Real", "Int32": "Integer", "Int16": "Integer", "Int8": "Integer",

@@ -32,7 +32,6 @@ in the archive runs as it is.
 
 from __future__ import annotations
 
-import difflib
 import functools
 import hashlib
 import math
@@ -51,9 +50,9 @@ from lxml import etree
 from components.errors import HexapodError, ImporterError, ScenarioError
 from components.fmi3.importer import VariableRef, read_description, variable_refs
 from components.registry import COMPONENTS, component
-from cosim.bare_fmu import on_grid
-from cosim.scenario import MAX_STEP_S, MIN_STEP_S, Scenario, parse_scenario
-from cosim.system import System, resolve
+from cosim.bare_fmu import fit_to_grid, fmu_default_step
+from cosim.scenario import Scenario, parse_scenario
+from cosim.system import System, article, resolve, unknown_variable
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -70,7 +69,7 @@ SSP_TYPES = {"Real": ("Float64", "Float32"), "Integer": ("Int8", "UInt8", "Int16
                                                           "Int64", "UInt64"),
              "Boolean": ("Boolean",), "String": ("String",), "Enumeration": ("Enumeration",), "Binary": ("Binary",)}
 _ELEMENT = re.compile(r"^(.*)\[([0-9]+)\]$")
-#: Largest SSD or SSV read (a judgement bound: the largest SSD of the shipped scenarios' exports is 30 kB)
+#: Largest SSD or SSV read (a judgement bound: tripod_flat's exported SSD is 13 kB)
 MAX_XML_BYTES = 64 * 2**20
 #: Largest FMU unpacked from an archive (the robot's is 0.4 MB)
 MAX_FMU_BYTES = 2**31
@@ -247,17 +246,13 @@ class Element:
 
     name: str                                  #: the SSD's name
     config_name: str                           #: an identifier for the scenario
-    fmu: str                                   #: an FMU path, or a registry component
+    fmu: str                                   #: what the scenario names: an FMU path, or a registry component
+    fmu_path: Path                             #: the FMU file itself
     connectors: dict[str, Connector]
     values: dict[str, ParameterValue] = field(default_factory=dict)
     variables: dict[str, VariableRef] = field(default_factory=dict)
     units: dict[str, tuple] = field(default_factory=dict)      #: the FMU's unit definitions (see _units)
     description: object = None                                 #: the FMU's model description (fmpy)
-
-
-def _q(tag: str) -> str:
-    prefix, local = tag.split(":")
-    return f"{{{NS[prefix]}}}{local}"
 
 
 def _refuse_unsupported(system: etree._Element, where: str) -> None:
@@ -435,12 +430,13 @@ def _identifier(name: str, taken: set[str]) -> str:
     return candidate
 
 
-def _registry_component(element: etree._Element) -> str | None:
-    """The registry component an element was exported from, if this checkout builds the same FMU."""
+def _registry_component(element: etree._Element) -> tuple[str, Path] | None:
+    """The registry component an element was exported from and its FMU, if this checkout builds the same FMU."""
     node = _annotation(element, COMPONENT_ANNOTATION, "Component")
     if node is None or node.get("registry") not in COMPONENTS:
         return None
-    return node.get("registry") if component(node.get("registry")).build().token == node.get("token") else None
+    built = component(node.get("registry")).build()
+    return (node.get("registry"), built.path) if built.token == node.get("token") else None
 
 
 # ---------------------------------------------------------------------------------------- variables
@@ -457,11 +453,6 @@ def _variable(element: Element, name: str) -> tuple[str, int | None] | None:
     return None
 
 
-def _unknown(element: Element, name: str) -> str:
-    close = difflib.get_close_matches(name, list(element.variables), n=3)
-    return f"{element.name} has no variable '{name}'" + (f" (did you mean {', '.join(close)}?)" if close else "")
-
-
 #: SSP connector kind -> the FMI 3.0 causalities it may stand for
 _KIND_CAUSALITIES = {"input": ("input",), "output": ("output",), "parameter": ("parameter", "structuralParameter"),
                      "calculatedParameter": ("calculatedParameter",)}
@@ -476,7 +467,7 @@ def _check_connectors(element: Element, ssp_units: dict, where: str, warnings: l
         found = _variable(element, connector.name)
         if found is None:
             raise ScenarioError(where, "", f"connector {element.name}.{connector.name}: "
-                                           f"{_unknown(element, connector.name)}")
+                                           f"{unknown_variable(element.name, connector.name, element.variables)}")
         info = element.variables[found[0]]
         if connector.kind == "inout" or not _kind_fits(connector.kind, info.causality):
             raise ScenarioError(where, "", f"connector {element.name}.{connector.name} is of kind {connector.kind}, "
@@ -516,7 +507,7 @@ def _scenario_values(element: Element, ssp_units: dict, warnings: list[str]) -> 
             warnings.append(f"{bound.where}: {note}")
         if info.causality not in ("parameter", "structuralParameter", "input"):
             raise ScenarioError(bound.where, "", f"parameter {element.name}.{name}: the FMU's {info.name} is "
-                                                 f"{_article(info.causality)} {info.causality}; this importer sets "
+                                                 f"{article(info.causality)} {info.causality}; this importer sets "
                                                  "parameters and inputs")
         value = bound.value
         if found[1] is None:
@@ -535,15 +526,10 @@ def _scenario_values(element: Element, ssp_units: dict, warnings: list[str]) -> 
     return parameters, inputs
 
 
-def _article(word: str) -> str:
-    return "an" if word[0] in "aeiou" else "a"
-
-
 def _read_variables(element: Element, validate: bool, where: str) -> None:
     """The FMU's variables, arrays sized by the structural parameters the SSP binds."""
-    fmu = component(element.fmu).build().path if element.fmu in COMPONENTS else Path(element.fmu)
     try:
-        description = read_description(fmu, validate)
+        description = read_description(element.fmu_path, validate)
     except ImporterError as error:
         hint = ("; if it is known to run despite this, add --no-validate" if validate and "validate" in str(error)
                 else "")
@@ -573,7 +559,8 @@ def _endpoint(elements: dict[str, Element], name: str, connector: str, where: st
     element = elements[name]
     found = _variable(element, connector)
     if found is None:
-        raise ScenarioError(where, "", f"connection end {name}.{connector}: {_unknown(element, connector)}")
+        raise ScenarioError(where, "", f"connection end {name}.{connector}: "
+                                       f"{unknown_variable(name, connector, element.variables)}")
     return element, found[0], found[1]
 
 
@@ -643,38 +630,22 @@ def _experiment(root: etree._Element, elements: list[Element], step_s: float | N
     if step is None:
         step = _omsimulator_step(root, where)
     if step is None:
-        steps = []
-        for element in elements:
-            description = element.description
-            fmu_step = description.coSimulation.fixedInternalStepSize or (
-                description.defaultExperiment.stepSize if description.defaultExperiment else None)
-            if fmu_step is not None:
-                steps.append(float(fmu_step))
+        steps = [s for s in (fmu_default_step(e.description) for e in elements) if s is not None]
         step = min(steps) if steps else None
     if step is None:
         from fmpy.simulation import auto_interval
 
         step = float(auto_interval(stop - start))
-    for value, option in ((start, "startTime"), (stop, "stopTime / --stop-time"), (step, "step / --step")):
-        if not math.isfinite(value):
-            raise ScenarioError(where, "", f"{option} must be finite, got {value}")
-    if not stop > start:
-        raise ScenarioError(where, "", f"the stop time {stop:g} s is not after the start, {start:g} s")
-    if not MIN_STEP_S <= step <= MAX_STEP_S:
-        raise ScenarioError(where, "", f"the communication step {step:g} s is outside {MIN_STEP_S:g} to "
-                                       f"{MAX_STEP_S:g} s; give one with --step")
-    if step_s is None and stop_s is None:       # both the SSP's: the step is shortened to fit the run, and says so
-        fitted = on_grid(start, stop, step)
-        if fitted != step:
-            warnings.append(f"{where}: the step {step:g} s does not divide the run from {start:g} to {stop:g} s; "
-                            f"it runs at {fitted:.10g} s (give --step to keep a step and move the stop instead)")
-        step = fitted
-    else:                                      # as for a scenario: the step is kept, the stop moves up to its grid
-        moved = start + math.ceil((stop - start) / step - 1e-9) * step
-        if stop_s is None and abs(moved - stop) > 1e-9 * step:
-            warnings.append(f"{where}: the stop time {stop:g} s is off the {step:g} s step's grid; the run stops at "
-                            f"{moved:.10g} s")
-        stop = moved
+    # both the SSP's: the step is shortened to fit the run; else, as for a scenario, the stop moves up to the grid
+    fitted_stop, fitted_step = fit_to_grid(where, start, stop, step, keep_step=step_s is not None or stop_s is not None,
+                                           keys=("stopTime / --stop-time", "step / --step"))
+    if fitted_step != step:
+        warnings.append(f"{where}: the step {step:g} s does not divide the run from {start:g} to {stop:g} s; "
+                        f"it runs at {fitted_step:.10g} s (give --step to keep a step and move the stop instead)")
+    elif stop_s is None and abs(fitted_stop - stop) > 1e-9 * step:     # --stop-time's move the run reports itself
+        warnings.append(f"{where}: the stop time {stop:g} s is off the {step:g} s step's grid; the run stops at "
+                        f"{fitted_stop:.10g} s")
+    stop, step = fitted_stop, fitted_step
     experiment: dict[str, object] = {"start": start, "stop": stop, "step": step}
     if ours is not None:
         if ours.get("algorithm"):
@@ -762,11 +733,13 @@ def _elements(system: etree._Element, container: _Container, validate: bool, ssp
         if node.get("implementation", "any") not in ("any", "CoSimulation"):
             raise ScenarioError(where, "", f"component {name} asks for the {node.get('implementation')} interface; "
                                            "this master runs FMI 3.0 Co-Simulation FMUs")
-        registry = _registry_component(node)
-        fmu = registry if registry is not None else str(container.fmu(_required(node, "source", where)))
+        fmu = _registry_component(node)            # (what the scenario names, the FMU file)
+        if fmu is None:
+            path = container.fmu(_required(node, "source", where))
+            fmu = (str(path), path)
         config_name = _identifier(name, taken)
         taken.add(config_name)
-        element = Element(name, config_name, fmu, _connectors(node, where))
+        element = Element(name, config_name, *fmu, _connectors(node, where))
         element.values = _bindings(node, container, validate, ssp_units)
         elements.append(element)
     if not elements:

@@ -81,13 +81,13 @@ def _fmu_path(config: ComponentConfig, scenario: Scenario, key: str) -> Path:
     return path
 
 
-def _unknown(component_name: str, name: str, variables: dict[str, VariableRef]) -> str:
+def unknown_variable(component_name: str, name: str, variables: dict[str, VariableRef]) -> str:
     close = difflib.get_close_matches(name, list(variables), n=3)
     hint = f" (did you mean {', '.join(close)}?)" if close else ""
     return f"{component_name} has no variable '{name}'{hint}"
 
 
-def _article(word: str) -> str:
+def article(word: str) -> str:
     return "an" if word[0] in "aeiou" else "a"
 
 
@@ -151,13 +151,13 @@ def _start_values(config: ComponentConfig, variables: dict[str, VariableRef], sc
         for name, value in getattr(config, section).items():
             key = f"{prefix}.{section}.{name}"
             if name not in variables:
-                raise ScenarioError(path, key, _unknown(config.name, name, variables))
+                raise ScenarioError(path, key, unknown_variable(config.name, name, variables))
             info = variables[name]
             if info.causality != causality and not (causality == "parameter"
                                                     and info.causality == "structuralParameter"):
                 hint = f"; put it under {info.causality}s" if info.causality in ("parameter", "input") else ""
-                raise ScenarioError(path, key, f"{config.name}.{name} is {_article(info.causality)} "
-                                               f"{info.causality}, not {_article(causality)} {causality}{hint}")
+                raise ScenarioError(path, key, f"{config.name}.{name} is {article(info.causality)} "
+                                               f"{info.causality}, not {article(causality)} {causality}{hint}")
             message = _check_value(value, info)
             if message:
                 raise ScenarioError(path, key, message)
@@ -182,7 +182,8 @@ def _check_connection(index: int, connection: Connection, components: dict[str, 
     def info(endpoint: Endpoint, side: str) -> VariableRef:
         variables = components[endpoint.component].variables
         if endpoint.variable not in variables:
-            raise ScenarioError(path, f"{key}.{side}", _unknown(endpoint.component, endpoint.variable, variables))
+            raise ScenarioError(path, f"{key}.{side}",
+                                unknown_variable(endpoint.component, endpoint.variable, variables))
         found = variables[endpoint.variable]
         if endpoint.index is not None and not found.is_array:
             raise ScenarioError(path, f"{key}.{side}", f"{endpoint}: {found.name} is a scalar; an index picks an "
@@ -201,7 +202,7 @@ def _check_connection(index: int, connection: Connection, components: dict[str, 
     for side, endpoint, found, wanted, verb in (("from", connection.source, source, "output", "starts at"),
                                                 ("to", connection.target, target, "input", "ends at")):
         if found.causality != wanted:
-            raise ScenarioError(path, f"{key}.{side}", f"{endpoint} is {_article(found.causality)} {found.causality}; "
+            raise ScenarioError(path, f"{key}.{side}", f"{endpoint} is {article(found.causality)} {found.causality}; "
                                                         f"a connection {verb} an {wanted}")
     if source.type != target.type or source.items != target.items:
         what = (f"{source.type}, {connection.target} is {target.type}" if source.type != target.type else
@@ -232,8 +233,8 @@ def _driven_inputs(connections: tuple[Connection, ...], path: str) -> set[tuple[
 
 
 def _has_interface(entry: Component, variables: dict[str, VariableRef]) -> bool:
-    """Whether the FMU has every variable the entry's log channels read, with an array's shape where one is
-    expected (the registry's own FMU does; its scalar-interface build, `q[0]` ... `q[17]`, does not)."""
+    """Whether the FMU has every variable the entry's log channels read (the registry's own FMU does; its
+    scalar-interface build, with `q[0]` ... `q[17]` in place of `q`, does not)."""
     named = {variable for fields in entry.channels.values() for _, variable in fields}
     return all(name in variables for name in named)
 
