@@ -54,13 +54,21 @@ PAPER_ACTIONS = (ActionSpec("cpg.mu", 0.5, 3.0), ActionSpec("cpg.phi_hk", -math.
 
 @dataclass(frozen=True)
 class RewardConfig:
-    """Eq. (23) integrated over the action period, Table 6's costs, Table 7's terminal reward."""
+    """Eq. (23) integrated over the action period, Table 6's costs, Table 7's terminal reward.
+
+    Table 6's speed and torque costs start at the actuator's own maxima (the servo's no-load speed and stall
+    torque), below Table 7's events (1.25 x those, `SafetyConfig`), so they act before an episode ends: with the
+    weights below one joint at Table 7's limit costs about 1 (0.91 for speed, 1.07 for torque), what one period
+    of walking at 10 cm/s earns (kv 10 per m)."""
 
     kv_per_m: float = 10.0                #: weight of the forward displacement (eq. 23's Kv v_x, times the period)
     ke: float = 0.05                      #: weight of int (|tau . qdot| + sum tau^2) dt over the period (eq. 23's Ke)
-    joint_speed_cost: float = 1.0         #: Table 6: || max(|qdot| - qdot_max, 0) ||^2 (peaks in the period)
-    torque_cost: float = 1.0              #: Table 6: || max(|tau| - tau_max, 0) ||^2 (peaks in the period)
-    orientation_cost: float = 1.0         #: Table 6: || (roll, pitch - slope) ||^2 at the period's end (rad^2)
+    joint_speed_cost: float = 1.0         #: Table 6: || max(|qdot| - cost_joint_speed, 0) ||^2 (peaks in the period)
+    torque_cost: float = 20.0             #: Table 6: || max(|tau| - cost_joint_torque, 0) ||^2 (peaks in the period)
+    cost_joint_speed_rad_per_s: float = SERVO.no_load_speed_rad_per_s   #: Table 6's qdot_max: 3.81 rad/s
+    cost_joint_torque_nm: float = SERVO.stall_torque_nm                  #: Table 6's tau_max: 0.925 N.m
+    orientation_cost: float = 1.0         #: Table 6: || (roll, pitch - slope, yaw) ||^2 at the period's end (rad^2)
+    yaw_in_orientation: bool = True       #: Table 6's orientation is the whole attitude; false leaves the heading out
     height_cost: float = 100.0            #: Table 6: (z_c - z_c0)^2 at the period's end (m^2)
     terminal: float = -10.0               #: Table 7: added to the last step of an episode ended by a safety event
 
@@ -146,6 +154,8 @@ UPPER_BOUNDS: dict[str, tuple[float, str]] = {
                                "is far past any weighting the terms need")
        for name in ("kv_per_m", "ke", "joint_speed_cost", "torque_cost", "orientation_cost", "height_cost",
                     "terminal")},
+    "reward.cost_joint_speed_rad_per_s": (1000.0, "about 260 times the servo's no-load speed"),
+    "reward.cost_joint_torque_nm": (1000.0, "about 1000 times the servo's stall torque"),
     "safety.max_joint_speed_rad_per_s": (1000.0, "about 260 times the servo's no-load speed"),
     "safety.max_joint_torque_nm": (1000.0, "about 1000 times the servo's stall torque"),
     "safety.max_roll_rad": (math.pi, "half a turn"),
@@ -262,6 +272,7 @@ def parse_learning(scenario: Scenario) -> LearningConfig:
     non_negative = {name: (lambda v: None if v >= 0 else "must not be negative")
                     for name in ("kv_per_m", "ke", "joint_speed_cost", "torque_cost", "orientation_cost",
                                  "height_cost")}
+    non_negative |= {"cost_joint_speed_rad_per_s": _positive, "cost_joint_torque_nm": _positive}
     reward = _numbers(table.table("reward"), RewardConfig, d.reward, non_negative)
     safety = _numbers(table.table("safety"), SafetyConfig, d.safety,
                       {"max_joint_speed_rad_per_s": _positive, "max_joint_torque_nm": _positive,

@@ -36,10 +36,17 @@ MEANINGS: dict[str, tuple[str, str]] = {
     "reward.kv_per_m": ("number >= 0", "eq. (23): weight of the forward displacement over the period"),
     "reward.ke": ("number >= 0", "eq. (23): weight of the integral of abs(tau . qdot) + sum tau^2 over the period"),
     "reward.joint_speed_cost": ("number >= 0", "Table 6: squared excess of the period's peak joint speed over "
-                                "`safety.max_joint_speed_rad_per_s`"),
+                                "`reward.cost_joint_speed_rad_per_s`"),
     "reward.torque_cost": ("number >= 0", "Table 6: squared excess of the period's peak joint torque over "
-                           "`safety.max_joint_torque_nm`"),
-    "reward.orientation_cost": ("number >= 0", "Table 6: roll^2 + (pitch - slope)^2 at the period's end"),
+                           "`reward.cost_joint_torque_nm` (20: one joint at Table 7's limit costs about what a "
+                           "period at 10 cm/s earns)"),
+    "reward.cost_joint_speed_rad_per_s": ("number > 0", "Table 6's maximum joint speed, where its cost starts: the "
+                                          "servo's no-load speed at 7.4 V (below Table 7's event, 1.25 x)"),
+    "reward.cost_joint_torque_nm": ("number > 0", "Table 6's maximum torque, where its cost starts: the servo's "
+                                    "stall torque (below Table 7's event, 1.25 x)"),
+    "reward.orientation_cost": ("number >= 0", "Table 6: roll^2 + (pitch - slope)^2 + yaw^2 at the period's end"),
+    "reward.yaw_in_orientation": ("boolean", "the heading (yaw against +x) in the orientation cost, as Table 6's "
+                                  "whole orientation; false: roll and pitch only"),
     "reward.height_cost": ("number >= 0", "Table 6: (z - z_0)^2 at the period's end"),
     "reward.terminal": ("number", "Table 7: added to the step a safety event ends"),
     "safety.max_joint_speed_rad_per_s": ("number > 0", "1.25 x the servo's no-load speed at 7.4 V"),

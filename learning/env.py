@@ -30,8 +30,22 @@ from cosim.interrupts import leave_signals_to_parent
 from cosim.master import Master, SystemState
 from cosim.system import System, load_system
 from learning.config import LearningConfig, parse_learning
-from learning.features import OBSERVATION_LIMIT, Reading, observation, observation_size, reward_terms
+from learning.features import (
+    OBSERVATION_LIMIT,
+    REWARD_TERMS,
+    Reading,
+    observation,
+    observation_size,
+    reward_terms,
+    wrapped,
+)
 from learning.period import ActionPeriods, instance_of_kind
+
+
+def _action_columns(config: LearningConfig, actions: list[np.ndarray]) -> np.ndarray:
+    """The input values of policy actions, (n_steps, n_actions)."""
+    return np.array([[spec.value(float(a)) for spec, a in zip(config.actions, action, strict=True)]
+                     for action in actions])
 
 
 def mean_action_values(config: LearningConfig, actions: list[np.ndarray]) -> dict[str, float]:
@@ -39,8 +53,7 @@ def mean_action_values(config: LearningConfig, actions: list[np.ndarray]) -> dic
     the circular mean, so actions near +-pi average to pi and not to 0."""
     if not actions:
         return {}
-    values = np.array([[spec.value(float(a)) for spec, a in zip(config.actions, action, strict=True)]
-                       for action in actions])
+    values = _action_columns(config, actions)
     mean = {}
     for k, spec in enumerate(config.actions):
         column = values[:, k]
@@ -49,18 +62,43 @@ def mean_action_values(config: LearningConfig, actions: list[np.ndarray]) -> dic
     return mean
 
 
+def action_spread_values(config: LearningConfig, actions: list[np.ndarray]) -> dict[str, dict[str, float]]:
+    """How the actions of an episode moved, per input: `sd`, the standard deviation about the mean (for a phase
+    the circular one, sqrt(-2 ln R)), and `step_change`, the mean |change| from one action to the next (a phase's
+    change taken the short way round). A policy that alternates between two values every step has a large
+    step_change beside a mean that looks calm."""
+    if not actions:
+        return {}
+    values = _action_columns(config, actions)
+    spread = {}
+    for k, spec in enumerate(config.actions):
+        column = values[:, k]
+        if spec.circular:
+            resultant = math.hypot(float(np.cos(column).mean()), float(np.sin(column).mean()))
+            sd = math.sqrt(-2.0 * math.log(min(max(resultant, 1e-300), 1.0)))
+            changes = np.abs(np.angle(np.exp(1j * np.diff(column))))
+        else:
+            sd, changes = float(column.std()), np.abs(np.diff(column))
+        spread[spec.input] = {"sd": sd, "step_change": float(changes.mean()) if changes.size else 0.0}
+    return spread
+
+
 @dataclass
 class EpisodeTotals:
-    """What the trainer reports of an episode: return, length, actions, energy."""
+    """What the trainer reports of an episode: return and each reward term's sum, length, actions, energy."""
 
     config: LearningConfig
     reward: float = 0.0
     steps: int = 0
     abs_work_j: float = 0.0
     actions: list[np.ndarray] = field(default_factory=list)
+    terms: dict[str, float] = field(default_factory=lambda: dict.fromkeys(REWARD_TERMS, 0.0))
 
-    def add(self, reward: float, action: np.ndarray, abs_work_j: float) -> None:
-        self.reward += reward
+    def add(self, terms: dict[str, float], action: np.ndarray, abs_work_j: float) -> None:
+        """One step: its reward terms (RewardTerms' fields, weighted and signed), the action, the work."""
+        for name in REWARD_TERMS:
+            self.terms[name] += float(terms[name])
+        self.reward += float(sum(terms[name] for name in REWARD_TERMS))
         self.steps += 1
         self.abs_work_j += abs_work_j
         self.actions.append(np.asarray(action, dtype=float))
@@ -68,15 +106,17 @@ class EpisodeTotals:
     def mean_action(self) -> dict[str, float]:
         return mean_action_values(self.config, self.actions)
 
-
     def summary(self, start: Reading, end: Reading, termination: str) -> dict[str, Any]:
         duration = end.time_s - start.time_s
         return {"return": self.reward, "steps": self.steps, "termination": termination,
                 "forward_velocity_cm_per_s": float(end.position_m[0] - start.position_m[0]) / duration * 100
                 if duration > 0 else 0.0,
                 "lateral_drift_cm": float(end.position_m[1] - start.position_m[1]) * 100,
+                "heading_change_deg": math.degrees(wrapped(float(end.rpy_rad[2] - start.rpy_rad[2]))),
                 "abs_work_j": self.abs_work_j,
-                "mean_action": self.mean_action()}
+                "reward_terms": dict(self.terms),
+                "mean_action": self.mean_action(),
+                "action_spread": action_spread_values(self.config, self.actions)}
 
 
 class HexapodEnv(gymnasium.Env):
@@ -150,7 +190,7 @@ class HexapodEnv(gymnasium.Env):
         after, event = self.periods.end(self.periods.run())
         terminated = event is not None
         terms = reward_terms(self._before, after, self._start, self.observer.slope_rad, self.config.reward,
-                             self.config.safety, terminated)
+                             terminated)
         period = after.time_s - self._before.time_s
         info = {"forward_velocity_m_per_s": float(after.position_m[0] - self._before.position_m[0]) / period
                 if period > 0 else 0.0,
@@ -160,7 +200,7 @@ class HexapodEnv(gymnasium.Env):
         self._before = after
         self._episode_step += 1
         truncated = not terminated and self._episode_step >= self.config.episode_steps
-        self._episode.add(terms.total, action, info["abs_work_j"])
+        self._episode.add(terms.__dict__, action, info["abs_work_j"])
         if terminated or truncated:
             info["episode"] = self._episode.summary(self._start, after, event or "")
         return self._observation(after), float(terms.total), terminated, truncated, info

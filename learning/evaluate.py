@@ -30,6 +30,8 @@ from learning.period import ActionPeriods, instability_event
 #: start (the policy's first actions, the body's first strides; without the CPG's limb relock also the limb
 #: layer's 52 s time constant), as the sweep's settled velocity leaves out the first half of its runs.
 SETTLED_FRACTION = 0.5
+#: What a greedy evaluation reports of how the policy walked, beside its velocity (the episode summary's keys).
+BEHAVIOUR = ("lateral_drift_cm", "heading_change_deg", "action_spread", "reward_terms")
 
 
 class GreedyEvaluator:
@@ -52,12 +54,29 @@ class GreedyEvaluator:
         half = max(1, int(steps * (1 - SETTLED_FRACTION)))
         settled = (positions[-1] - positions[half]) / ((steps - half) * period) * 100 if steps > half else 0.0
         episode = info.get("episode", {})
-        return {"return": total, "steps": steps, "termination": info.get("termination", ""),
+        return {"return": total, "steps": steps, "completed": steps == self.env.config.episode_steps
+                and not info.get("termination"), "termination": info.get("termination", ""),
                 "forward_velocity_cm_per_s": episode.get("forward_velocity_cm_per_s", 0.0),
-                "settled_velocity_cm_per_s": settled, "mean_action": episode.get("mean_action", {})}
+                "settled_velocity_cm_per_s": settled, "mean_action": episode.get("mean_action", {}),
+                **{key: episode[key] for key in BEHAVIOUR if key in episode}}
 
     def close(self) -> None:
         self.env.close()
+
+
+class FixedAction:
+    """A policy that gives one action whatever it sees: a fixed action scored exactly as a learner's greedy
+    episode is (the benchmark's reference search and its CMA-ES baseline)."""
+
+    def __init__(self, config: LearningConfig, values: dict[str, float]) -> None:
+        """`values`: input -> value of every action input (e.g. {"cpg.mu": 2.0, "cpg.phi_hk": 1.57})."""
+        missing = [spec.input for spec in config.actions if spec.input not in values]
+        if missing or len(values) != len(config.actions):
+            raise ValueError(f"a fixed action needs a value for exactly {', '.join(s.input for s in config.actions)}")
+        self.action = np.array([spec.normalized(values[spec.input]) for spec in config.actions], dtype=np.float32)
+
+    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+        return np.repeat(self.action[None, :], len(obs), axis=0)
 
 
 class PolicyController:

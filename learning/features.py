@@ -25,6 +25,7 @@ The last entries exist because the phase the legs have lags the phase the last a
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -114,7 +115,7 @@ class RewardTerms:
     energy: float          #: - ke * (int |tau . qdot| dt + int sum tau^2 dt)
     joint_speed: float     #: - Table 6 joint-speed cost
     torque: float          #: - Table 6 torque cost
-    orientation: float     #: - Table 6 orientation cost
+    orientation: float     #: - Table 6 orientation cost (roll, pitch against the slope, yaw)
     height: float          #: - Table 6 height cost
     terminal: float        #: Table 7's terminal reward, or 0
 
@@ -124,20 +125,31 @@ class RewardTerms:
                 + self.terminal)
 
 
+#: The reward's terms, in the order they are summed (an episode record sums each over the episode).
+REWARD_TERMS = tuple(f.name for f in dataclasses.fields(RewardTerms))
+
+
+def wrapped(angle_rad: float) -> float:
+    """The angle in [-pi, pi)."""
+    return (angle_rad + math.pi) % (2 * math.pi) - math.pi
+
+
 def reward_terms(before: Reading, after: Reading, episode_start: Reading, slope_rad: float, reward: RewardConfig,
-                 safety: SafetyConfig, terminated: bool) -> RewardTerms:
-    """Eq. (23) integrated over the period from the FMU's own energy integrals, with Table 6's costs."""
+                 terminated: bool) -> RewardTerms:
+    """Eq. (23) integrated over the period from the FMU's own energy integrals, with Table 6's costs (their
+    thresholds are the reward's, below Table 7's events; the heading is yaw against the walking direction +x)."""
     energy = (after.total_abs_work_j - before.total_abs_work_j) + (after.total_torque_squared
                                                                     - before.total_torque_squared)
-    speed_excess = np.maximum(after.peak_abs_qdot - safety.max_joint_speed_rad_per_s, 0.0)
-    torque_excess = np.maximum(after.peak_abs_tau - safety.max_joint_torque_nm, 0.0)
+    speed_excess = np.maximum(after.peak_abs_qdot - reward.cost_joint_speed_rad_per_s, 0.0)
+    torque_excess = np.maximum(after.peak_abs_tau - reward.cost_joint_torque_nm, 0.0)
     roll, pitch = after.rpy_rad[0], after.rpy_rad[1] + slope_rad
+    yaw = wrapped(float(after.rpy_rad[2])) if reward.yaw_in_orientation else 0.0
     return RewardTerms(
         progress=reward.kv_per_m * float(after.position_m[0] - before.position_m[0]),
         energy=-reward.ke * energy,
         joint_speed=-reward.joint_speed_cost * float(speed_excess @ speed_excess),
         torque=-reward.torque_cost * float(torque_excess @ torque_excess),
-        orientation=-reward.orientation_cost * float(roll**2 + pitch**2),
+        orientation=-reward.orientation_cost * float(roll**2 + pitch**2 + yaw**2),
         height=-reward.height_cost * (after.height_m - episode_start.height_m) ** 2,
         terminal=reward.terminal if terminated else 0.0)
 

@@ -23,6 +23,7 @@ from cosim.log_reader import json_object_message
 from cosim.mcap_log import git_revision, ns
 from cosim.mcap_scan import McapScan
 from cosim.versions import package_version
+from learning.features import REWARD_TERMS
 
 UPDATE_LOG_EVERY = 100
 TRAINING_METADATA = "training"
@@ -44,14 +45,29 @@ EPISODE_SCHEMA = {
                                       "unit": "cm/s"},
         "lateral_drift_cm": {"type": "number", "description": "y displacement (cm)", "unit": "cm"},
         "abs_work_j": {"type": "number", "description": "int |tau . qdot| dt (J)", "unit": "J"},
+        "heading_change_deg": {"type": "number", "description": "yaw at the end minus at the start, wrapped (deg)",
+                               "unit": "deg"},
+        "reward_terms": {"type": "object", "description": "each reward term summed over the episode (weighted and "
+                                                          "signed; they add up to the return)",
+                         "properties": {name: {"type": "number"} for name in REWARD_TERMS},
+                         "required": list(REWARD_TERMS), "additionalProperties": False},
         "mean_action": {"type": "object", "description": "mean value of each action input",
                         "additionalProperties": {"type": "number"}},
+        "action_spread": {"type": "object", "description": "per action input: sd, the standard deviation over the "
+                                                           "episode (circular for a phase), and step_change, the "
+                                                           "mean |change| between consecutive actions",
+                          "additionalProperties": {
+                              "type": "object", "additionalProperties": False, "required": ["sd", "step_change"],
+                              "properties": {"sd": {"type": "number"}, "step_change": {"type": "number"}}}},
         "wall_s": {"type": "number", "description": "wall time since the training started (s)", "unit": "s"},
         "evaluation": {"type": "object", "description": "a greedy episode after this one (learning.evaluate_every): "
-                                                        "return, forward and settled velocity, mean action"},
+                                                        "return, forward and settled velocity, mean action, "
+                                                        "action spread, lateral drift, heading change, reward "
+                                                        "terms"},
     },
     "required": ["episode", "worker", "global_step", "return", "steps", "termination", "forward_velocity_cm_per_s",
-                 "lateral_drift_cm", "abs_work_j", "mean_action", "wall_s"]}
+                 "lateral_drift_cm", "heading_change_deg", "abs_work_j", "reward_terms", "mean_action",
+                 "action_spread", "wall_s"]}
 UPDATE_SCHEMA = {
     "type": "object", "title": "hexapod.training_update", "additionalProperties": False,
     "properties": {"updates": {"type": "integer"}, "critic_loss": {"type": "number"},

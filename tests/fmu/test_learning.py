@@ -42,15 +42,15 @@ def test_the_reward_is_eq_23_and_table_6_by_hand(env):
                                     get(robot, "total_torque_squared"), get(robot, "base_height"))
     _, reward, terminated, _, info = env.step(np.array([0.4, 0.5], dtype=np.float32))
     r = parse_learning(env.system.scenario).reward
-    s = parse_learning(env.system.scenario).safety
     x1, work1, squared1, height1 = (get(robot, "base_position")[0], get(robot, "total_abs_work"),
                                     get(robot, "total_torque_squared"), get(robot, "base_height"))
-    roll, pitch, _ = get(robot, "base_rpy")
-    speed_excess = np.maximum(get(robot, "window_peak_abs_qdot") - s.max_joint_speed_rad_per_s, 0)
-    torque_excess = np.maximum(get(robot, "window_peak_abs_tau") - s.max_joint_torque_nm, 0)
+    roll, pitch, yaw = get(robot, "base_rpy")
+    speed_excess = np.maximum(get(robot, "window_peak_abs_qdot") - 3.81, 0)   # Table 6 at the servo's no-load speed
+    torque_excess = np.maximum(get(robot, "window_peak_abs_tau") - 0.925, 0)   # and stall torque (Table 2's AX-12A)
+    assert np.any(speed_excess > 0), "the step should pass Table 6's speed threshold (it checks that cost)"
     expected = (r.kv_per_m * (x1 - x0) - r.ke * ((work1 - work0) + (squared1 - squared0))
                 - r.joint_speed_cost * np.sum(speed_excess**2) - r.torque_cost * np.sum(torque_excess**2)
-                - r.orientation_cost * (roll**2 + pitch**2) - r.height_cost * (height1 - height0) ** 2)
+                - r.orientation_cost * (roll**2 + pitch**2 + yaw**2) - r.height_cost * (height1 - height0) ** 2)
     assert not terminated and reward == pytest.approx(expected, rel=1e-12, abs=1e-12)
     assert info["reward_terms"]["progress"] == pytest.approx(r.kv_per_m * (x1 - x0))
     assert info["action_values"]["cpg.mu"] == pytest.approx(0.5 + 1.4 / 2 * 2.5)        # [-1, 1] -> [0.5, 3]
@@ -81,6 +81,32 @@ def test_an_episode_is_truncated_after_its_steps(env):
     env.reset(seed=1)
     flags = [env.step(np.zeros(2, dtype=np.float32))[3] for _ in range(8)]
     assert flags == [False] * 7 + [True]
+
+
+def test_the_episode_record_sums_the_reward_terms_and_shows_how_the_actions_moved(env):
+    """The summary's reward terms add up to the return, term by term equal to the steps' own; the action spread
+    sees a policy that alternates every step (sd and step change of mu by hand), and heading and drift are the
+    readings' own differences."""
+    from learning.features import REWARD_TERMS
+
+    env.reset(seed=2)
+    start_rpy, start_y = env.master.get(env.robot, "base_rpy"), env.master.get(env.robot, "base_position")[1]
+    sums, total, info = dict.fromkeys(REWARD_TERMS, 0.0), 0.0, {}
+    for k in range(8):                                         # mu 1.125 and 2.375 in turn, phi_hk fixed
+        _, reward, _, _, info = env.step(np.array([-0.5 if k % 2 else 0.5, 0.5], dtype=np.float32))
+        total += reward
+        for name in REWARD_TERMS:
+            sums[name] += info["reward_terms"][name]
+    episode = info["episode"]
+    assert episode["return"] == pytest.approx(total, rel=1e-12)
+    assert episode["reward_terms"] == pytest.approx(sums, rel=1e-12, abs=1e-15)
+    assert sum(episode["reward_terms"].values()) == pytest.approx(episode["return"], rel=1e-12)
+    mu = episode["action_spread"]["cpg.mu"]
+    assert mu["sd"] == pytest.approx(0.625) and mu["step_change"] == pytest.approx(1.25)
+    assert episode["action_spread"]["cpg.phi_hk"] == {"sd": pytest.approx(0.0, abs=1e-6), "step_change": 0.0}
+    end_rpy, end_y = env.master.get(env.robot, "base_rpy"), env.master.get(env.robot, "base_position")[1]
+    assert episode["heading_change_deg"] == pytest.approx(np.degrees(end_rpy[2] - start_rpy[2]), abs=1e-9)
+    assert episode["lateral_drift_cm"] == pytest.approx((end_y - start_y) * 100, abs=1e-9)
 
 
 def test_the_same_seed_gives_the_same_episode(env):

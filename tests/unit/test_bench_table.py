@@ -41,3 +41,19 @@ def test_the_report_is_one_full_run_and_its_verdicts_follow_from_its_numbers():
                         saved["target"], tuple(saved["spread"]) if saved["spread"] else None)
         assert figure.ratio == pytest.approx(saved["ratio"], rel=1e-12), saved["name"]
         assert (figure.met, figure.below_noise) == (saved["met"], saved["below_noise"]), saved["name"]
+
+
+def _figure(report: dict, name_start: str) -> dict:
+    return next(f for f in report["figures"] if f["name"].startswith(name_start))
+
+
+def test_the_readme_argument_against_100x_holds_in_the_committed_report():
+    """README: ten bare robot steps take longer than a communication step at 100x (100 us), and the paper's
+    schedule at two workers running at the bare step's speed is still above 30 min. A report from a machine where
+    either is false fails here, and the README's paragraph must change with it."""
+    report = _report()
+    bare_us = _figure(report, "robot FMU per 1 ms sub-step, stepped from C")["baseline"]
+    assert 10 * bare_us > 100.0, "ten bare steps fit in 100 us on this report's machine: the README's argument fails"
+    env_steps = 1400 * 200 + 140 * 200                 # the schedule with a 200-step greedy episode every 10th
+    wall_at_bare_speed_min = env_steps * 100 * 10 * bare_us * 1e-6 / 2 / 60     # 1 s = 100 steps of 10 bare steps
+    assert wall_at_bare_speed_min > 30.0, "the schedule fits in 30 min at the bare step's speed"

@@ -22,29 +22,55 @@ def test_a_phase_near_plus_minus_pi_averages_on_the_circle():
 
 
 def test_reward_terms_of_excess_and_slope_by_hand():
-    """The Table 6 excess costs and the slope's share of the pitch cost, on two readings made up here (the env
-    test above never exceeds a limit, and runs on flat ground)."""
-    from learning.config import RewardConfig, SafetyConfig
+    """The Table 6 excess costs (from the reward's thresholds, not Table 7's), the slope's share of the pitch cost
+    and the heading's, on two readings made up here (the env test above never exceeds a limit, and runs on flat
+    ground)."""
+    from learning.config import RewardConfig
     from learning.features import Reading, reward_terms
 
-    def reading(x: float, work: float, tau_peak: np.ndarray, qdot_peak: np.ndarray, pitch: float) -> Reading:
-        return Reading(0.0, np.array([x, 0.0, 0.1]), 0.1, np.zeros(3), np.zeros(3), np.array([0.02, pitch, 0.0]),
+    def reading(x: float, work: float, tau_peak: np.ndarray, qdot_peak: np.ndarray, pitch: float,
+                yaw: float = 0.0) -> Reading:
+        return Reading(0.0, np.array([x, 0.0, 0.1]), 0.1, np.zeros(3), np.zeros(3), np.array([0.02, pitch, yaw]),
                        np.zeros(18), np.zeros(18), work, 2.0 * work, qdot_peak, tau_peak, 0.05, np.zeros(2), False,
                        np.zeros(6))
 
-    safety, reward = SafetyConfig(max_joint_speed_rad_per_s=4.0, max_joint_torque_nm=1.0), RewardConfig()
+    reward = RewardConfig(joint_speed_cost=2.0, torque_cost=30.0, cost_joint_speed_rad_per_s=4.0,
+                          cost_joint_torque_nm=1.0)
     tau, qdot = np.full(18, 0.5), np.full(18, 1.0)
-    tau[4], qdot[7] = 1.3, 4.5                                  # 0.3 N.m and 0.5 rad/s over the limits
+    tau[4], qdot[7] = 1.3, 4.5                                  # 0.3 N.m and 0.5 rad/s over the cost thresholds
     slope = np.radians(10.0)
     before = reading(0.0, 1.0, np.zeros(18), np.zeros(18), -slope)
-    after = reading(0.02, 1.5, tau, qdot, -slope + 0.01)        # climbing, pitched 0.01 rad against the slope
-    terms = reward_terms(before, after, before, slope, reward, safety, terminated=False)
+    after = reading(0.02, 1.5, tau, qdot, -slope + 0.01, yaw=3.0)   # climbing, pitched 0.01 rad against the slope
+    terms = reward_terms(before, after, before, slope, reward, terminated=False)
     assert terms.progress == pytest.approx(10.0 * 0.02)
     assert terms.energy == pytest.approx(-0.05 * (0.5 + 1.0))
-    assert terms.torque == pytest.approx(-(0.3**2)) and terms.joint_speed == pytest.approx(-(0.5**2))
-    assert terms.orientation == pytest.approx(-(0.02**2 + 0.01**2))     # pitch relative to the slope
+    assert terms.torque == pytest.approx(-30.0 * 0.3**2) and terms.joint_speed == pytest.approx(-2.0 * 0.5**2)
+    assert terms.orientation == pytest.approx(-(0.02**2 + 0.01**2 + 3.0**2))   # pitch against the slope; heading
     assert terms.terminal == 0.0
-    assert reward_terms(before, after, before, slope, reward, safety, terminated=True).terminal == -10.0
+    assert reward_terms(before, after, before, slope, reward, terminated=True).terminal == -10.0
+    turned_past_pi = reading(0.02, 1.5, tau, qdot, -slope + 0.01, yaw=2 * np.pi - 0.1)   # -0.1 rad, wrapped
+    assert reward_terms(before, turned_past_pi, before, slope, reward, False).orientation == pytest.approx(
+        -(0.02**2 + 0.01**2 + 0.1**2))
+    no_heading = RewardConfig(yaw_in_orientation=False)
+    assert reward_terms(before, after, before, slope, no_heading, False).orientation == pytest.approx(
+        -(0.02**2 + 0.01**2))
+
+
+def test_table6_costs_start_below_table7_events():
+    """The default cost thresholds are the servo's maxima, Table 7's events 1.25 x those: a period can pay the
+    cost without ending the episode (the costs act before the limits), and one joint at the event's threshold
+    costs about one period of walking at 10 cm/s (the weights' rationale in RewardConfig)."""
+    from learning.config import RewardConfig, SafetyConfig
+
+    reward, safety = RewardConfig(), SafetyConfig()
+    assert reward.cost_joint_torque_nm < safety.max_joint_torque_nm
+    assert reward.cost_joint_speed_rad_per_s < safety.max_joint_speed_rad_per_s
+    at_torque_event = reward.torque_cost * (safety.max_joint_torque_nm - reward.cost_joint_torque_nm) ** 2
+    at_speed_event = reward.joint_speed_cost * (safety.max_joint_speed_rad_per_s
+                                                - reward.cost_joint_speed_rad_per_s) ** 2
+    one_period_at_10_cm_per_s = reward.kv_per_m * 0.10
+    assert 0.8 < at_torque_event / one_period_at_10_cm_per_s < 1.25
+    assert 0.8 < at_speed_event / one_period_at_10_cm_per_s < 1.25
 
 
 # ---------------------------------------------------------------- bounds (issue 19, row 6)

@@ -1,0 +1,86 @@
+"""What a learning curve says, and what several seeds say together: the first episode at a level, the episode
+from which a curve stays there, and the median and interquartile mean (IQM) over seeds with a stratified
+bootstrap 95 % interval (rliable, Agarwal et al. 2021).
+
+A curve here is one number per episode (the greedy evaluation's score after it), episode 1 first. A learner that
+never reaches (or never stays at) the level is censored: `censored_episodes` gives it the budget plus one, so it
+ranks behind every learner that got there and the interval still exists; the tables print how many seeds did.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Bootstrap resamples of an interval (rliable's default is 2000; the interval's ends move by about 1 % of its
+#: width between 2000 and 20000 resamples on five seeds).
+BOOTSTRAP_REPS = 2000
+
+
+def episodes_to(curve: Sequence[float], level: float) -> int | None:
+    """The first episode (1-based) whose score reaches `level`, or None."""
+    for episode, score in enumerate(curve, start=1):
+        if score >= level:
+            return episode
+    return None
+
+
+def stays_from(curve: Sequence[float], level: float) -> int | None:
+    """The first episode from which every later score reaches `level` (None if the last one does not)."""
+    first = None
+    for episode, score in enumerate(curve, start=1):
+        if score >= level:
+            first = first or episode
+        else:
+            first = None
+    return first
+
+
+def censored_episodes(episode: int | None, budget: int) -> int:
+    """An episode count with "never" as budget + 1."""
+    return budget + 1 if episode is None else episode
+
+
+def iqm(values: Sequence[float]) -> float:
+    """The mean of the middle half (scipy's trimmed mean at 25 %, as rliable computes it)."""
+    from scipy.stats import trim_mean
+
+    return float(trim_mean(np.asarray(values, dtype=float), proportiontocut=0.25))
+
+
+@dataclass(frozen=True)
+class SeedSummary:
+    """A quantity over seeds: its median and IQM, each with a bootstrap 95 % interval."""
+
+    n_seeds: int
+    median: float
+    median_low: float
+    median_high: float
+    iqm: float
+    iqm_low: float
+    iqm_high: float
+
+    def as_dict(self) -> dict[str, float]:
+        return dict(self.__dict__)
+
+
+def over_seeds(values: Sequence[float], seed: int = 0, reps: int = BOOTSTRAP_REPS) -> SeedSummary:
+    """Median and IQM of one value per seed, with percentile-bootstrap 95 % intervals over the seeds (rliable's
+    `get_interval_estimates`: resamples of the seeds with replacement). One seed gives an interval of zero
+    width, which the tables mark as one seed."""
+    from rliable import library
+
+    scores = np.asarray(values, dtype=float).reshape(-1, 1)     # rliable: (runs, tasks)
+    if scores.shape[0] == 0:
+        raise ValueError("no seeds to summarise")
+
+    def aggregates(x: np.ndarray) -> np.ndarray:
+        return np.array([float(np.median(x)), iqm(x.ravel())])
+
+    np.random.seed(seed)       # rliable's bootstrap draws from numpy's global generator
+    point, interval = library.get_interval_estimates({"run": scores}, aggregates, reps=reps)
+    (median, mean), ((median_low, iqm_low), (median_high, iqm_high)) = point["run"], interval["run"]
+    return SeedSummary(scores.shape[0], float(median), float(median_low), float(median_high), float(mean),
+                       float(iqm_low), float(iqm_high))
