@@ -1,272 +1,237 @@
-"""The paper's learning experiments side by side (learning issue, section 4): for every learn_* scenario at both
-readings of the CPG frequency (omega = 3.14 and 6.28 rad/s), a sweep of the two actions (the reference: its best
-settled velocity), a short DDPG training with a greedy evaluation after every episode, the episodes it takes to
-reach 95 % of the sweep's best, and the learned action on the sweep surface; stable-baselines3's DDPG on the same
-env; the extended action space (hip amplitude and frequency too, with the leg-overlap safety event).
+"""The learning benchmark (learning-rigor issue): every learner of `bench/learners.py` on every task of
+`bench/learning_tasks.py` over several seeds, against the task's reference optimum (`bench/learning_reference.py`)
+and the CPG default; the table over seeds with bootstrap intervals, the curves with their bands.
 
-    python -m bench.learning_experiments [--episodes N] [--sweep-stop S] [--only NAME ...] [--out DIR]
-                                         [--reuse-sweeps]
+    python -m bench.learning_experiments [--tasks T ...] [--learners L ...] [--seeds N | --seed-list S ...]
+                                         [--episodes 30] [--jobs 2] [--summary-only]
 
-Writes DIR/results.json and, per experiment, DIR/NAME/ (training log, checkpoints, learning_curve.png,
-sweep_velocity.png, sweep_energy.png). Takes about an hour on 2 cores with the defaults.
+Each run (task, learner, seed) is one child process writing bench/results/learning/TASK/LEARNER/seedK.json; a run
+whose file exists is not run again, so the benchmark can be built up over several sessions and a killed one loses
+only the runs in flight. Then `summarise` reads every file and writes bench/results/learning/summary.json, the
+figures (docs/results/learning_TASK.png) and the table in learning/README.md; `tests/unit/test_learning_results.py`
+holds the summary and the table to the seed files.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
+import os
+import subprocess
+import sys
+import tempfile
 import time
-from collections import Counter
 from pathlib import Path
 
-from cosim.scenario import Scenario, load_scenario, scenario_variant
-from learning.sweep import grid_axes, plot_sweep, sweep
+from bench.learners import LEARNERS, RUNNERS
+from bench.learning_stats import censored_episodes, episodes_to, over_seeds, stays_from
+from bench.learning_tasks import RESULTS_DIR, ROOT, TASKS, task
 
-ROOT = Path(__file__).resolve().parents[1]
-SCENARIOS = ("learn_tripod_flat", "learn_tripod_sand_paper", "learn_tripod_soft_sand", "learn_quadruped_up_slope")
-OMEGAS = (3.14, 6.28)
 EPISODES = 30
-SWEEP_STOP_S = 200.0
-EXTENDED_ACTIONS = [
-    {"input": "cpg.mu", "low": 0.5, "high": 3.0},
-    {"input": "cpg.phi_hk", "low": -3.141592653589793, "high": 3.141592653589793},
-    {"input": "cpg.mu_body", "low": 0.5, "high": 1.5},
-    {"input": "cpg.omega", "low": 3.14, "high": 6.28},
-]
+SEEDS = (1, 2, 3, 4, 5)
+#: The level a learner must reach and keep, as a fraction of the task's reference optimum.
+LEVEL = 0.95
+SUMMARY_PATH = RESULTS_DIR / "summary.json"
+FIGURES_DIR = ROOT / "docs" / "results"
+README = ROOT / "learning" / "README.md"
+#: Each run's output (not committed).
+RUN_LOGS = ROOT / "runs" / "learning_experiments"
 
 
-def variant(name: str, omega: float, evaluate_every: int = 1, extended: bool = False,
-            changes: dict[str, object] | None = None, suffix: str = "") -> Scenario:
-    """The shipped scenario `name` at `omega`, a greedy evaluation every episode, `changes` applied, named
-    <name>_omega<omega>[_extended]<suffix>."""
-    label = f"{name}_omega{omega:g}" + ("_extended" if extended else "") + suffix
-    edits: dict[str, object] = {"components.cpg.inputs.omega": omega, "learning.evaluate_every": evaluate_every,
-                                **({"learning.actions": EXTENDED_ACTIONS} if extended else {}), **(changes or {})}
-    return scenario_variant(load_scenario(ROOT / "scenarios" / f"{name}.toml"), edits, name=label)
+def run_path(task_name: str, learner: str, seed: int) -> Path:
+    return RESULTS_DIR / task_name / learner / f"seed{seed}.json"
 
 
-def episodes_to(records: list[dict], threshold_cm_per_s: float) -> int | None:
-    """The first episode whose greedy evaluation's settled velocity reaches the threshold."""
-    for record in records:
-        evaluation = record.get("evaluation")
-        if evaluation and evaluation["settled_velocity_cm_per_s"] >= threshold_cm_per_s:
-            return int(record["episode"])
-    return None
+def _write_atomically(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as handle:
+        handle.write(text)
+    os.replace(handle.name, path)
 
 
-def best_evaluation(records: list[dict]) -> dict:
-    evaluated = [r["evaluation"] for r in records if "evaluation" in r]
-    return max(evaluated, key=lambda e: e["settled_velocity_cm_per_s"]) if evaluated else {}
+def run_one(task_name: str, learner: str, seed: int, episodes: int) -> Path:
+    """One run in this process; its result file."""
+    t = task(task_name)
+    with tempfile.TemporaryDirectory(prefix=f"learn-{task_name}-{learner}-") as scratch:
+        run = RUNNERS[learner](t, seed, episodes, Path(scratch) / "train")
+    path = run_path(task_name, learner, seed)
+    _write_atomically(path, json.dumps({**run.as_dict(), "episodes_budget": episodes}, indent=1, default=float))
+    return path
 
 
-def run_sweep(scenario: Scenario, out: Path, stop_s: float) -> dict:
-    from cosim.system import resolve
-
-    axes = grid_axes(resolve(scenario))
-    started = time.perf_counter()
-    result = sweep(scenario, axes, stop_s, workers=2)
-    result["wall_s"] = time.perf_counter() - started
-    (out / "sweep.json").write_text(json.dumps(result, indent=1))
-    return result
-
-
-def run_training(scenario: Scenario, out: Path, episodes: int) -> dict:
-    from learning.train import train
-
-    (out / f"{scenario.name}.toml").write_text(scenario.text)           # the variant, for the record
-    result = train(scenario, episodes=episodes, workers=1, out_dir=out / "train", force=True)   # a rerun replaces it
-    return {"episodes": result.episodes, "wall_s": result.wall_s, "global_step": result.global_step}
-
-
-def experiment(name: str, omega: float, out: Path, episodes: int, sweep_stop_s: float,
-               reuse_sweeps: bool = False) -> dict:
-    from learning.plots import plot_learning_curve
-
-    scenario = variant(name, omega)
-    label = scenario.name
-    folder = out / label
-    folder.mkdir(parents=True, exist_ok=True)
-    saved = folder / "sweep.json"
-    if reuse_sweeps and saved.exists():        # fixed actions from the start: the CPG's relock plays no part
-        print(f"... {label}: sweep from {saved}", flush=True)
-        grid = json.loads(saved.read_text())
-    else:
-        print(f"... {label}: sweep", flush=True)
-        grid = run_sweep(scenario, folder, sweep_stop_s)
-    best = grid["best"]
-    standing = [p for p in grid["points"] if not p["fell"]] or grid["points"]
-    reference = max(p["settled_velocity_cm_per_s"] for p in standing)       # the best settled velocity
-    print(f"... {label}: sweep best {reference:.2f} cm/s at {best['action']}; training", flush=True)
-    trained = run_training(scenario, folder, episodes)
-    records = trained["episodes"]
-    final = records[-1].get("evaluation", {})
-    top = best_evaluation(records)
-    plot_learning_curve(records, folder, title=label, reference_cm_per_s=reference)
-    marks = {"learned (last greedy)": final.get("mean_action", {})} if final.get("mean_action") else {}
-    plot_sweep(grid, folder, marks)
-    return {"name": label, "scenario": name, "omega": omega, "sweep_best": best, "sweep_best_settled": reference,
-            "sweep_wall_s": grid["wall_s"],
-            "training_wall_s": trained["wall_s"], "environment_steps": trained["global_step"],
-            "episodes_to_95": episodes_to(records, 0.95 * reference) if reference > 0 else None,
-            "final_evaluation": final, "best_evaluation": top,
-            "evaluations": [{"episode": r["episode"], **r["evaluation"]} for r in records if "evaluation" in r]}
+def run_all(jobs: list[tuple[str, str, int]], episodes: int, parallel: int) -> None:
+    """Each job in a child process (`--run`), `parallel` at a time; a failed run is reported, the rest go on."""
+    pending, running = list(jobs), []
+    total, done = len(jobs), 0
+    while pending or running:
+        while pending and len(running) < parallel:
+            job = pending.pop(0)
+            command = [sys.executable, "-m", "bench.learning_experiments", "--run", *map(str, job),
+                       "--episodes", str(episodes)]
+            log = RUN_LOGS / f"{job[0]}-{job[1]}-seed{job[2]}.log"
+            log.parent.mkdir(parents=True, exist_ok=True)
+            running.append((job, subprocess.Popen(command, cwd=ROOT, stdout=log.open("w"), stderr=subprocess.STDOUT),
+                            time.perf_counter()))
+        time.sleep(1.0)
+        for item in list(running):
+            job, process, started = item
+            if process.poll() is None:
+                continue
+            running.remove(item)
+            done += 1
+            status = "done" if process.returncode == 0 else f"FAILED ({process.returncode}; see the log)"
+            print(f"[{done}/{total}] {job[0]} {job[1]} seed {job[2]}: {status}, {time.perf_counter() - started:.0f} s",
+                  flush=True)
 
 
-def stable_baselines3_run(out: Path, episodes: int, reference_cm_per_s: float) -> dict:
-    """stable-baselines3's DDPG (its defaults, Gaussian action noise 0.1 as its docs show) on the same env, with
-    our greedy evaluation after every episode."""
+# ----------------------------------------------------------------------------- the summary
+
+def score_curve(run: dict) -> list[float]:
+    from bench.learning_reference import score
+
+    return [score(e["evaluation"]) for e in run["episodes"]]
+
+
+def learner_summary(runs: list[dict], reference_cm_per_s: float) -> dict:
+    """One learner on one task over its seeds."""
+    level = LEVEL * reference_cm_per_s
+    budget = min(len(r["episodes"]) for r in runs)
+    curves = [score_curve(r)[:budget] for r in runs]
+    reach = [episodes_to(c, level) for c in curves]
+    stay = [stays_from(c, level) for c in curves]
+    finals = [r["episodes"][budget - 1]["evaluation"] for r in runs]
+    training = [e["training"] for r in runs for e in r["episodes"][:budget]]
+    torque_ends = sum(1 for e in training if e.get("termination") == "joint torque")
+    behaviour = {key: [float(f.get(key, float("nan"))) for f in finals]
+                 for key in ("lateral_drift_cm", "heading_change_deg")}
+    step_change = [max(s["step_change"] for s in f.get("action_spread", {}).values()) if f.get("action_spread")
+                   else float("nan") for f in finals]
+    return {
+        "seeds": [r["seed"] for r in runs], "episodes": budget,
+        "final_cm_per_s": over_seeds([c[-1] for c in curves]).as_dict(),
+        "final_fraction_of_reference": over_seeds([c[-1] / reference_cm_per_s for c in curves]).as_dict(),
+        "episodes_to_level": over_seeds([censored_episodes(e, budget) for e in reach]).as_dict(),
+        "stays_from_level": over_seeds([censored_episodes(e, budget) for e in stay]).as_dict(),
+        "reached": sum(e is not None for e in reach), "stayed": sum(e is not None for e in stay),
+        "training_episodes_ending_on_torque": torque_ends, "training_episodes": len(training),
+        "final_lateral_drift_cm": behaviour["lateral_drift_cm"],
+        "final_heading_change_deg": behaviour["heading_change_deg"],
+        "final_largest_step_change": step_change,
+        "final_actions": [f.get("mean_action", {}) for f in finals],
+        "curves": curves,
+    }
+
+
+def summarise() -> dict:
+    """Every task with a reference and at least one run: its learners over their seeds."""
+    from bench.learning_reference import load_reference, reference_path
+
+    summary: dict = {"level": LEVEL, "tasks": {}}
+    for name in TASKS:
+        if not reference_path(name).exists():
+            continue
+        reference = load_reference(name)
+        learners = {}
+        for learner in LEARNERS:
+            files = sorted((RESULTS_DIR / name / learner).glob("seed*.json"))
+            if files:
+                runs = [json.loads(f.read_text()) for f in files]
+                learners[learner] = learner_summary(runs, reference["reference_cm_per_s"])
+        summary["tasks"][name] = {"reference_cm_per_s": reference["reference_cm_per_s"],
+                                  "reference_action": reference["best"]["action"],
+                                  "default_cm_per_s": reference["default_cm_per_s"],
+                                  "default_fraction": reference["default_fraction"], "learners": learners}
+    return summary
+
+
+def _interval(summary: dict, digits: int = 2) -> str:
+    if summary["n_seeds"] == 1:
+        return f"{summary['median']:.{digits}f} (1 seed)"
+    return f"{summary['median']:.{digits}f} [{summary['median_low']:.{digits}f}, {summary['median_high']:.{digits}f}]"
+
+
+def markdown_table(summary: dict) -> str:
+    """The README's table: per task, the reference and the default, then each learner's medians over seeds with
+    their bootstrap 95 % intervals."""
+    lines = [f"Medians over seeds with bootstrap 95 % intervals; the level is {100 * summary['level']:.0f} % of the "
+             "task's reference optimum; an episode count of budget + 1 means never (`reached`/`stayed` count the "
+             "seeds that did).", ""]
+    for name, t in summary["tasks"].items():
+        if not t["learners"]:
+            continue
+        action = ", ".join(f"{k.split('.')[1]} {v:.3g}" for k, v in t["reference_action"].items())
+        lines += [f"**{name}**: reference {t['reference_cm_per_s']:.2f} cm/s ({action}); CPG default "
+                  f"{t['default_cm_per_s']:.2f} cm/s ({100 * t['default_fraction']:.0f} %)", "",
+                  "| learner | seeds | final greedy (cm/s) | final / reference | episodes to the level (reached) "
+                  "| stays from (stayed) | torque ends (training) |", "|---|---|---|---|---|---|---|"]
+        for learner, s in t["learners"].items():
+            lines.append(f"| {learner} | {len(s['seeds'])} | {_interval(s['final_cm_per_s'])} | "
+                         f"{_interval(s['final_fraction_of_reference'])} | "
+                         f"{_interval(s['episodes_to_level'], 0)} ({s['reached']}) | "
+                         f"{_interval(s['stays_from_level'], 0)} ({s['stayed']}) | "
+                         f"{s['training_episodes_ending_on_torque']} of {s['training_episodes']} |")
+        lines.append("")
+    return "\n".join(lines).rstrip()
+
+
+def plot_task(name: str, t: dict) -> Path:
+    """The greedy score per episode of each learner: median over seeds and the interquartile band."""
     import numpy as np
-    from stable_baselines3 import DDPG
-    from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.noise import NormalActionNoise
 
-    from cosim.system import resolve
-    from learning.config import parse_learning
-    from learning.env import HexapodEnv
-    from learning.evaluate import GreedyEvaluator
-
-    scenario = variant("learn_tripod_flat", 3.14)
-    config = parse_learning(scenario)
-    env = HexapodEnv(resolve(scenario), config)
-    evaluator = GreedyEvaluator(resolve(scenario), config)
-    n_actions = env.action_space.shape[0]
-    model = DDPG("MlpPolicy", env, seed=scenario.seed, verbose=0,
-                 action_noise=NormalActionNoise(np.zeros(n_actions), 0.1 * np.ones(n_actions)))
-
-    class Greedy:
-        def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
-            return model.predict(obs, deterministic=True)[0]
-
-    evaluations: list[dict] = []
-
-    class EveryEpisode(BaseCallback):
-        def _on_step(self) -> bool:
-            if self.locals["dones"][0]:
-                evaluations.append({"episode": len(evaluations) + 1, **evaluator(Greedy())})
-            return len(evaluations) < episodes
-
-    started = time.perf_counter()
-    model.learn(total_timesteps=episodes * config.episode_steps * 2, callback=EveryEpisode())
-    wall = time.perf_counter() - started
-    env.close()
-    evaluator.close()
-    records = [{"episode": e["episode"], "evaluation": e} for e in evaluations]
-    return {"name": "sb3_ddpg_learn_tripod_flat_omega3.14", "training_wall_s": wall, "evaluations": evaluations,
-            "episodes_to_95": episodes_to(records, 0.95 * reference_cm_per_s),
-            "best_evaluation": best_evaluation(records), "final_evaluation": evaluations[-1] if evaluations else {}}
-
-
-def variant_training(scenario: Scenario, out: Path, episodes: int, reference_cm_per_s: float | None = None
-                     ) -> dict:
-    """A training of a variant scenario in OUT/<its name>: curve, terminations, evaluations."""
-    from learning.plots import plot_learning_curve
-
-    label = scenario.name
-    folder = out / label
-    folder.mkdir(parents=True, exist_ok=True)
-    trained = run_training(scenario, folder, episodes)
-    records = trained["episodes"]
-    plot_learning_curve(records, folder, title=label, reference_cm_per_s=reference_cm_per_s)
-    reached = (episodes_to(records, 0.95 * reference_cm_per_s) if reference_cm_per_s and reference_cm_per_s > 0
-               else None)
-    return {"name": label, "training_wall_s": trained["wall_s"], "environment_steps": trained["global_step"],
-            "terminations": dict(Counter(r.get("termination") or "none" for r in records)),
-            "episodes_to_95": reached, "final_evaluation": records[-1].get("evaluation"),
-            "best_evaluation": best_evaluation(records),
-            "evaluations": [{"episode": r["episode"], **r["evaluation"]} for r in records if "evaluation" in r]}
-
-
-def extended_run(out: Path, episodes: int) -> dict:
-    """The four actions of EXTENDED_ACTIONS (the hip amplitude and the frequency too), tripod, flat, omega 3.14."""
-    return variant_training(variant("learn_tripod_flat", 3.14, extended=True), out, episodes)
-
-
-def without_realised_phase_run(out: Path, episodes: int, reference_cm_per_s: float) -> dict:
-    """The ablation of the realised hip-knee phase in the observation: tripod on flat ground, omega = 3.14, the
-    same seed and settings but `realised_phase = false` (the policy sees only its last action)."""
-    scenario = variant("learn_tripod_flat", 3.14, changes={"learning.realised_phase": False},
-                       suffix="_no_realised_phase")
-    return variant_training(scenario, out, episodes, reference_cm_per_s)
-
-
-def torque_limit_run(name: str, omega: float, factor: float, out: Path, episodes: int, reference: float) -> dict:
-    """The same training with Table 7's torque limit at `factor` x the stall torque instead of 1.25 x: on sand the
-    back-driven servos brake beyond 1.25 x at the first change of action (the limit is ours, the paper gives none)."""
-    from components.robot.servo import ServoParameters
-
-    limit = factor * ServoParameters().stall_torque_nm
-    scenario = variant(name, omega, changes={"learning.safety.max_joint_torque_nm": limit}, suffix=f"_torque{factor:g}")
-    return {**variant_training(scenario, out, episodes, reference), "torque_limit_nm": limit}
-
-
-def stays_from(evaluations: list[dict], threshold_cm_per_s: float) -> int | None:
-    """The first episode from which every greedy evaluation reaches the threshold (None if the last does not)."""
-    first = None
-    for e in evaluations:
-        if e["settled_velocity_cm_per_s"] >= threshold_cm_per_s:
-            first = first or int(e["episode"])
-        else:
-            first = None
-    return first
-
-
-def comparison_figure(curves: dict[str, list[dict]], reference_cm_per_s: float, path: Path, title: str) -> Path:
-    """Greedy settled velocity per episode of several trainings on one task, with the sweep's best and 95 %."""
     from components.plotting import plt, save
 
     figure, axis = plt.subplots(figsize=(10, 5))
-    for label, evaluations in curves.items():
-        axis.plot([e["episode"] for e in evaluations], [e["settled_velocity_cm_per_s"] for e in evaluations],
-                  "o-", ms=3, label=label)
-    axis.axhline(reference_cm_per_s, color="k", ls=":", label=f"sweep's best ({reference_cm_per_s:.2f} cm/s)")
-    axis.axhline(0.95 * reference_cm_per_s, color="gray", ls=":", label="95 % of it")
-    axis.set(xlabel="episode", ylabel="greedy evaluation: velocity, second half (cm/s)", title=title)
+    for learner, s in t["learners"].items():
+        curves = np.array(s["curves"])
+        episodes = np.arange(1, curves.shape[1] + 1)
+        line, = axis.plot(episodes, np.median(curves, axis=0), "-", label=f"{learner} ({len(curves)} seeds)")
+        axis.fill_between(episodes, np.percentile(curves, 25, axis=0), np.percentile(curves, 75, axis=0),
+                          color=line.get_color(), alpha=0.15)
+    axis.axhline(t["reference_cm_per_s"], color="k", ls=":", label=f"reference ({t['reference_cm_per_s']:.2f})")
+    axis.axhline(LEVEL * t["reference_cm_per_s"], color="gray", ls=":", label=f"{100 * LEVEL:.0f} % of it")
+    axis.axhline(t["default_cm_per_s"], color="tab:red", ls="--", lw=1,
+                 label=f"CPG default ({t['default_cm_per_s']:.2f})")
+    axis.set(xlabel="episode", ylabel="greedy episode: settled velocity (cm/s; 0 if it ended early)", title=name)
     axis.legend(fontsize=8)
-    return save(figure, path)
+    return save(figure, FIGURES_DIR / f"learning_{name}.png")
+
+
+def write_summary() -> dict:
+    from components import doc_blocks
+
+    summary = summarise()
+    _write_atomically(SUMMARY_PATH, json.dumps(summary, indent=1, default=float))
+    for name, t in summary["tasks"].items():
+        if t["learners"]:
+            plot_task(name, t)
+    README.write_text(doc_blocks.replace(README.read_text(), "learning", "table", markdown_table(summary)))
+    return summary
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tasks", nargs="*", default=None, help=f"default: every task with a reference "
+                                                                 f"({', '.join(TASKS)})")
+    parser.add_argument("--learners", nargs="*", default=list(LEARNERS), choices=LEARNERS)
+    parser.add_argument("--seeds", type=int, default=len(SEEDS), help="seeds 1..N")
     parser.add_argument("--episodes", type=int, default=EPISODES)
-    parser.add_argument("--sweep-stop", type=float, default=SWEEP_STOP_S)
-    parser.add_argument("--only", nargs="*", default=None, help="experiment names (e.g. learn_tripod_flat_omega3.14, "
-                                                                "sb3, extended, no_realised_phase)")
-    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "experiments")
-    parser.add_argument("--reuse-sweeps", action="store_true", help="take DIR/NAME/sweep.json where it exists")
+    parser.add_argument("--jobs", type=int, default=2, help="runs at a time (child processes)")
+    parser.add_argument("--summary-only", action="store_true", help="no runs: the summary, figures and table")
+    parser.add_argument("--run", nargs=3, metavar=("TASK", "LEARNER", "SEED"), help=argparse.SUPPRESS)
     args = parser.parse_args()
-    args.out.mkdir(parents=True, exist_ok=True)
-    results_path = args.out / "results.json"
-    results = json.loads(results_path.read_text()) if results_path.exists() else {}
+    if args.run:
+        run_one(args.run[0], args.run[1], int(args.run[2]), args.episodes)
+        return
+    if not args.summary_only:
+        from bench.learning_reference import reference_path
 
-    def wanted(label: str) -> bool:
-        return args.only is None or label in args.only
-
-    def keep(key: str, value: dict) -> None:
-        results[key] = value
-        results_path.write_text(json.dumps(results, indent=1, default=float))
-        print(f"=== {key}: {json.dumps({k: v for k, v in value.items() if k != 'evaluations'}, default=float)}",
-              flush=True)
-
-    for name in SCENARIOS:
-        for omega in OMEGAS:
-            label = variant(name, omega).name
-            if wanted(label):
-                keep(label, experiment(name, omega, args.out, args.episodes, args.sweep_stop, args.reuse_sweeps))
-    if wanted("sb3"):
-        reference = results.get("learn_tripod_flat_omega3.14", {}).get("sweep_best_settled", math.nan)
-        keep("sb3", stable_baselines3_run(args.out, args.episodes, reference))
-    if wanted("extended"):
-        keep("extended", extended_run(args.out, args.episodes))
-    for name in SCENARIOS:
-        for omega in OMEGAS:
-            key = f"{variant(name, omega).name}_torque1.5"
-            if args.only is not None and key in args.only:
-                reference = results.get(variant(name, omega).name, {}).get("sweep_best_settled", math.nan)
-                keep(key, torque_limit_run(name, omega, 1.5, args.out, args.episodes, reference))
-    if wanted("no_realised_phase"):
-        reference = results.get("learn_tripod_flat_omega3.14", {}).get("sweep_best_settled", math.nan)
-        keep("no_realised_phase", without_realised_phase_run(args.out, args.episodes, reference))
+        names = args.tasks if args.tasks is not None else [n for n in TASKS if reference_path(n).exists()]
+        jobs = [(n, learner, seed) for seed in range(1, args.seeds + 1) for n in names for learner in args.learners
+                if not run_path(n, learner, seed).exists()]
+        print(f"{len(jobs)} runs to do ({args.jobs} at a time)", flush=True)
+        run_all(jobs, args.episodes, args.jobs)
+    summary = write_summary()
+    print(markdown_table(summary))
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ from the grid's best points; and the CPG default's score beside it.
     python -m bench.learning_reference [TASK ...] [--workers 2]
 
 Two actions (mu, phi_hk): the 6 x 12 grid of `hexapod sweep` (mu 0.5..3 by 0.5, phi_hk by 30 deg), then
-Nelder-Mead (scipy) from its three best points, at most REFINE_EVALUATIONS each. Four actions (the extended task):
+Nelder-Mead (scipy) from its two best points, at most REFINE_EVALUATIONS each. Four actions (the extended task):
 CMA-ES (`cma`) from the CPG default, then Nelder-Mead from its best. Every evaluation is kept in the result file
 (bench/results/learning/TASK/reference.json), so the reference can be checked and the search's convergence seen.
 """
@@ -27,9 +27,9 @@ import numpy as np
 from bench.learning_tasks import RESULTS_DIR, TASKS, Task, task
 
 #: Evaluations of one Nelder-Mead refinement.
-REFINE_EVALUATIONS = 30
+REFINE_EVALUATIONS = 25
 #: Grid points a refinement starts from.
-REFINE_STARTS = 3
+REFINE_STARTS = 2
 #: CMA-ES evaluations of the four-action search (before its Nelder-Mead polish).
 CMA_EVALUATIONS = 120
 #: The seed of the reference's scenario (the greedy episode has no reset noise: the seed does not change it).

@@ -75,7 +75,7 @@ def action_spread_values(config: LearningConfig, actions: list[np.ndarray]) -> d
         column = values[:, k]
         if spec.circular:
             resultant = math.hypot(float(np.cos(column).mean()), float(np.sin(column).mean()))
-            sd = math.sqrt(-2.0 * math.log(min(max(resultant, 1e-300), 1.0)))
+            sd = math.sqrt(max(-2.0 * math.log(min(max(resultant, 1e-300), 1.0)), 0.0))
             changes = np.abs(np.angle(np.exp(1j * np.diff(column))))
         else:
             sd, changes = float(column.std()), np.abs(np.diff(column))

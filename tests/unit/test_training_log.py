@@ -21,7 +21,12 @@ def _episode(number: int) -> dict:
     """An episode record of the size the trainer writes (learning/train.py)."""
     return {"episode": number, "worker": 0, "global_step": 25 * number, "return": -12.345678 * number, "steps": 25,
             "termination": "", "forward_velocity_cm_per_s": 3.14159, "lateral_drift_cm": -0.271828,
-            "abs_work_j": 12.5, "mean_action": {"mu": 1.234567, "phi_hk": 0.987654}, "wall_s": 1.5 * number}
+            "heading_change_deg": -3.21, "abs_work_j": 12.5,
+            "reward_terms": {"progress": 1.7, "energy": -0.9, "joint_speed": -0.012, "torque": -0.34,
+                             "orientation": -0.056, "height": -0.0012, "terminal": 0.0},
+            "mean_action": {"mu": 1.234567, "phi_hk": 0.987654},
+            "action_spread": {"mu": {"sd": 0.123, "step_change": 0.0456}, "phi_hk": {"sd": 0.2, "step_change": 0.1}},
+            "wall_s": 1.5 * number}
 
 
 def test_a_killed_training_keeps_all_but_its_last_few_episodes(tmp_path: Path):
