@@ -1,6 +1,6 @@
 """What a learning curve says, and what several seeds say together: the first episode at a level, the episode
-from which a curve stays there, and the median and interquartile mean (IQM) over seeds with a stratified
-bootstrap 95 % interval (rliable, Agarwal et al. 2021).
+from which a curve stays there, and the median and interquartile mean (IQM) over seeds with a percentile-bootstrap
+95 % interval (the method of rliable, Agarwal et al. 2021, for one task).
 
 A curve here is one number per episode (the greedy evaluation's score after it), episode 1 first. A learner that
 never reaches (or never stays at) the level is censored: `censored_episodes` gives it the budget plus one, so it
@@ -67,20 +67,22 @@ class SeedSummary:
 
 
 def over_seeds(values: Sequence[float], seed: int = 0, reps: int = BOOTSTRAP_REPS) -> SeedSummary:
-    """Median and IQM of one value per seed, with percentile-bootstrap 95 % intervals over the seeds (rliable's
-    `get_interval_estimates`: resamples of the seeds with replacement). One seed gives an interval of zero
+    """Median and IQM of one value per seed, with percentile-bootstrap 95 % intervals over the seeds (resamples of
+    the seeds with replacement, scipy's vectorised `bootstrap`; the method of rliable's `get_interval_estimates`
+    for one task, which tests/unit/test_learning_stats.py compares it with). One seed gives an interval of zero
     width, which the tables mark as one seed."""
-    from rliable import library
+    from scipy.stats import bootstrap, trim_mean
 
-    scores = np.asarray(values, dtype=float).reshape(-1, 1)     # rliable: (runs, tasks)
-    if scores.shape[0] == 0:
+    scores = np.asarray(values, dtype=float).ravel()
+    if scores.size == 0:
         raise ValueError("no seeds to summarise")
-
-    def aggregates(x: np.ndarray) -> np.ndarray:
-        return np.array([float(np.median(x)), iqm(x.ravel())])
-
-    np.random.seed(seed)       # rliable's bootstrap draws from numpy's global generator
-    point, interval = library.get_interval_estimates({"run": scores}, aggregates, reps=reps)
-    (median, mean), ((median_low, iqm_low), (median_high, iqm_high)) = point["run"], interval["run"]
-    return SeedSummary(scores.shape[0], float(median), float(median_low), float(median_high), float(mean),
-                       float(iqm_low), float(iqm_high))
+    median, mean = float(np.median(scores)), iqm(scores)
+    if scores.size == 1 or np.all(scores == scores[0]):
+        return SeedSummary(scores.size, median, median, median, mean, mean, mean)
+    ends = []
+    for statistic in (np.median, lambda x, axis: trim_mean(x, 0.25, axis=axis)):
+        result = bootstrap((scores,), statistic, n_resamples=reps, confidence_level=0.95, method="percentile",
+                           vectorized=True, rng=np.random.default_rng(seed))
+        ends.append((float(result.confidence_interval.low), float(result.confidence_interval.high)))
+    (median_low, median_high), (iqm_low, iqm_high) = ends
+    return SeedSummary(scores.size, median, median_low, median_high, mean, iqm_low, iqm_high)

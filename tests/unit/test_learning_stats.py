@@ -46,20 +46,32 @@ def _percentile_bootstrap(values: np.ndarray, statistic: str, reps: int, rng: np
     return float(np.percentile(stats, 2.5)), float(np.percentile(stats, 97.5))
 
 
-def test_the_intervals_agree_with_a_percentile_bootstrap_written_here():
-    """rliable's stratified bootstrap over one task is the plain one: its 95 % ends agree with ours within the
-    resampling noise (1000 and 20000 resamples of seven seeds)."""
+def test_the_intervals_agree_with_a_percentile_bootstrap_written_here_and_with_rliable():
+    """Our intervals (scipy's bootstrap) against a percentile bootstrap written here and against rliable's
+    get_interval_estimates: their 95 % ends agree within the resampling noise (seven seeds)."""
+    from rliable import library
+
     seeds = np.array([3.1, 7.9, 8.2, 8.4, 8.5, 8.6, 9.0])
-    summary = over_seeds(seeds, reps=1000)
+    summary = over_seeds(seeds)
     assert summary.n_seeds == 7
     assert summary.median == pytest.approx(8.4) and summary.iqm == pytest.approx(iqm(seeds))
+    np.random.seed(2)                               # rliable draws from numpy's global generator
+    _, theirs = library.get_interval_estimates({"run": seeds.reshape(-1, 1)},
+                                               lambda x: np.array([np.median(x), iqm(x.ravel())]), reps=500)
     rng = np.random.default_rng(1)
-    for (low, high), statistic in (((summary.median_low, summary.median_high), "median"),
-                                   ((summary.iqm_low, summary.iqm_high), "iqm")):
+    for k, ((low, high), statistic) in enumerate((((summary.median_low, summary.median_high), "median"),
+                                                 ((summary.iqm_low, summary.iqm_high), "iqm"))):
         ours_low, ours_high = _percentile_bootstrap(seeds, statistic, 20000, rng)
         assert low == pytest.approx(ours_low, abs=0.35) and high == pytest.approx(ours_high, abs=0.35)
+        assert low == pytest.approx(theirs["run"][0][k], abs=0.35) and high == pytest.approx(theirs["run"][1][k],
+                                                                                             abs=0.35)
         point = summary.median if statistic == "median" else summary.iqm
         assert low <= point <= high and high - low > 0.1
+
+
+def test_identical_seeds_have_an_interval_of_zero_width():
+    summary = over_seeds([5.0, 5.0, 5.0])
+    assert (summary.median_low, summary.median_high, summary.iqm_low, summary.iqm_high) == (5.0, 5.0, 5.0, 5.0)
 
 
 def test_one_seed_has_an_interval_of_zero_width_and_none_is_refused():

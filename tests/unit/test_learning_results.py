@@ -1,0 +1,53 @@
+"""The learning benchmark's committed results hold together (learning-rigor issue): each reference is the best of
+its own recorded evaluations, each score follows from its evaluation, the summary is what the seed files give, and
+learning/README.md's table is the summary's rendering. Nothing here runs a simulation."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from bench import learning_experiments as experiments
+from bench.learning_reference import reference_path, score
+from bench.learning_tasks import RESULTS_DIR, TASKS
+from components import doc_blocks
+
+REFERENCES = [name for name in TASKS if reference_path(name).exists()]
+
+
+@pytest.mark.parametrize("name", REFERENCES or [pytest.param("none", marks=pytest.mark.skip(
+    reason="no committed reference yet (python -m bench.learning_reference)"))])
+def test_a_reference_is_the_best_of_its_recorded_evaluations(name):
+    reference = json.loads(reference_path(name).read_text())
+    evaluations = [e for stage in reference["stages"].values() for e in stage]
+    assert len(evaluations) == reference["evaluations"] > 0
+    for evaluation in evaluations:
+        assert evaluation["score"] == score(evaluation)
+    assert reference["reference_cm_per_s"] == max(e["score"] for e in evaluations) == reference["best"]["score"]
+    assert reference["default_cm_per_s"] == score(reference["default"])
+    assert reference["default"]["action"] == TASKS[name].default_action()
+
+
+def test_the_summary_and_the_readme_table_are_what_the_seed_files_give():
+    if not experiments.SUMMARY_PATH.exists():
+        pytest.skip("no committed learning summary yet (python -m bench.learning_experiments)")
+    committed = json.loads(experiments.SUMMARY_PATH.read_text())
+    recomputed = json.loads(json.dumps(experiments.summarise(), default=float))
+    assert committed == recomputed, "bench/results/learning/summary.json is not what the seed files give: run " \
+                                    "python -m bench.learning_experiments --summary-only"
+    block = doc_blocks.block(experiments.README, "learning", "table")
+    assert block is not None and block.strip() == experiments.markdown_table(committed).strip(), \
+        "learning/README.md's table differs from the summary: run python -m bench.learning_experiments --summary-only"
+
+
+def test_every_seed_file_ran_its_budget():
+    files = sorted(RESULTS_DIR.glob("*/*/seed*.json"))
+    if not files:
+        pytest.skip("no committed learning runs yet")
+    for path in files:
+        run = json.loads(path.read_text())
+        assert len(run["episodes"]) == run["episodes_budget"], path
+        assert [e["episode"] for e in run["episodes"]] == list(range(1, run["episodes_budget"] + 1)), path
+        assert (run["task"], run["learner"], f"seed{run['seed']}.json") == (path.parts[-3], path.parts[-2],
+                                                                              path.name)
