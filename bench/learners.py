@@ -156,7 +156,8 @@ def run_sb3(learner: str, t: Task, seed: int, episodes: int) -> Run:
 
     started = time.perf_counter()
     try:
-        model.learn(total_timesteps=episodes * config.episode_steps + 1, callback=EveryEpisode())
+        # the callback ends the run at the episode budget (episodes ended early by a safety event are shorter)
+        model.learn(total_timesteps=10**9, callback=EveryEpisode())
     finally:
         env.close()
         evaluator.close()
