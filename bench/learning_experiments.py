@@ -27,6 +27,13 @@ from bench.learners import LEARNERS, RUNNERS
 from bench.learning_stats import censored_episodes, episodes_to, over_seeds, stays_from
 from bench.learning_tasks import RESULTS_DIR, ROOT, TASKS, task
 
+
+def task_actions(task_name: str) -> tuple:
+    """The task's action specs (learning.config.ActionSpec)."""
+    from learning.config import parse_learning
+
+    return parse_learning(task(task_name).variant(1)).actions
+
 EPISODES = 30
 SEEDS = (1, 2, 3, 4, 5)
 #: The level a learner must reach and keep, as a fraction of the task's reference optimum.
@@ -104,8 +111,9 @@ def learner_summary(runs: list[dict], reference_cm_per_s: float) -> dict:
     torque_ends = sum(1 for e in training if e.get("termination") == "joint torque")
     behaviour = {key: [float(f.get(key, float("nan"))) for f in finals]
                  for key in ("lateral_drift_cm", "heading_change_deg")}
-    step_change = [max(s["step_change"] for s in f.get("action_spread", {}).values()) if f.get("action_spread")
-                   else float("nan") for f in finals]
+    ranges = {spec.input: spec.high - spec.low for spec in task_actions(runs[0]["task"])}
+    step_change = [max(v["step_change"] / ranges[name] for name, v in f["action_spread"].items())
+                   if f.get("action_spread") else float("nan") for f in finals]
     return {
         "seeds": [r["seed"] for r in runs], "episodes": budget,
         "final_cm_per_s": over_seeds([c[-1] for c in curves]).as_dict(),
@@ -150,6 +158,16 @@ def _interval(summary: dict, digits: int = 2) -> str:
     return f"{summary['median']:.{digits}f} [{summary['median_low']:.{digits}f}, {summary['median_high']:.{digits}f}]"
 
 
+def _behaviour(s: dict) -> str:
+    """Medians over seeds of the final greedy episode's |lateral drift|, |heading change| and the largest mean
+    step-to-step change of an action input as a fraction of its range (a policy that alternates shows here)."""
+    import numpy as np
+
+    drift = np.median(np.abs(s["final_lateral_drift_cm"]))
+    heading = np.median(np.abs(s["final_heading_change_deg"]))
+    return f"{drift:.1f}, {heading:.1f}, {np.median(s['final_largest_step_change']):.3f}"
+
+
 def markdown_table(summary: dict) -> str:
     """The README's table: per task, the reference and the default, then each learner's medians over seeds with
     their bootstrap 95 % intervals."""
@@ -163,12 +181,14 @@ def markdown_table(summary: dict) -> str:
         lines += [f"**{name}**: reference {t['reference_cm_per_s']:.2f} cm/s ({action}); CPG default "
                   f"{t['default_cm_per_s']:.2f} cm/s ({100 * t['default_fraction']:.0f} %)", "",
                   "| learner | seeds | final greedy (cm/s) | final / reference | episodes to the level (reached) "
-                  "| stays from (stayed) | torque ends (training) |", "|---|---|---|---|---|---|---|"]
+                  "| stays from (stayed) | final greedy: drift cm, heading deg, step change / range "
+                  "| torque ends (training) |",
+                  "|---|---|---|---|---|---|---|---|"]
         for learner, s in t["learners"].items():
             lines.append(f"| {learner} | {len(s['seeds'])} | {_interval(s['final_cm_per_s'])} | "
                          f"{_interval(s['final_fraction_of_reference'])} | "
                          f"{_interval(s['episodes_to_level'], 0)} ({s['reached']}) | "
-                         f"{_interval(s['stays_from_level'], 0)} ({s['stayed']}) | "
+                         f"{_interval(s['stays_from_level'], 0)} ({s['stayed']}) | {_behaviour(s)} | "
                          f"{s['training_episodes_ending_on_torque']} of {s['training_episodes']} |")
         lines.append("")
     return "\n".join(lines).rstrip()
