@@ -41,6 +41,7 @@ LEVEL = 0.95
 SUMMARY_PATH = RESULTS_DIR / "summary.json"
 FIGURES_DIR = ROOT / "docs" / "results"
 README = ROOT / "learning" / "README.md"
+TOP_README = ROOT / "README.md"
 #: Each run's output (not committed).
 RUN_LOGS = ROOT / "runs" / "learning_experiments"
 
@@ -194,6 +195,22 @@ def markdown_table(summary: dict) -> str:
     return "\n".join(lines).rstrip()
 
 
+def overview_table(summary: dict) -> str:
+    """The top README's table: per task with runs, the reference, the default, and the final greedy score of our
+    DDPG and of the matched stable-baselines3 DDPG (medians over seeds, bootstrap 95 % intervals)."""
+    lines = ["| task | reference optimum (cm/s) | CPG default | ours, final greedy | SB3 DDPG matched, final greedy "
+             "| ours: stays at 95 % from (seeds that did) |", "|---|---|---|---|---|---|"]
+    for name, t in summary["tasks"].items():
+        ours, sb3 = t["learners"].get("ours"), t["learners"].get("sb3_ddpg_matched")
+        if ours is None:
+            continue
+        lines.append(f"| {name} | {t['reference_cm_per_s']:.2f} | {t['default_cm_per_s']:.2f} "
+                     f"({100 * t['default_fraction']:.0f} %) | {_interval(ours['final_cm_per_s'])} | "
+                     f"{_interval(sb3['final_cm_per_s']) if sb3 else '-'} | "
+                     f"{_interval(ours['stays_from_level'], 0)} ({ours['stayed']} of {len(ours['seeds'])}) |")
+    return "\n".join(lines)
+
+
 def plot_task(name: str, t: dict) -> Path:
     """The greedy score per episode of each learner: median over seeds and the interquartile band."""
     import numpy as np
@@ -225,6 +242,7 @@ def write_summary() -> dict:
         if t["learners"]:
             plot_task(name, t)
     README.write_text(doc_blocks.replace(README.read_text(), "learning", "table", markdown_table(summary)))
+    TOP_README.write_text(doc_blocks.replace(TOP_README.read_text(), "learning", "overview", overview_table(summary)))
     return summary
 
 

@@ -39,6 +39,9 @@ def test_the_summary_and_the_readme_table_are_what_the_seed_files_give():
     block = doc_blocks.block(experiments.README, "learning", "table")
     assert block is not None and block.strip() == experiments.markdown_table(committed).strip(), \
         "learning/README.md's table differs from the summary: run python -m bench.learning_experiments --summary-only"
+    overview = doc_blocks.block(experiments.TOP_README, "learning", "overview")
+    assert overview is not None and overview.strip() == experiments.overview_table(committed).strip(), \
+        "README.md's learning table differs from the summary: run python -m bench.learning_experiments --summary-only"
 
 
 def test_every_seed_file_ran_its_budget():
