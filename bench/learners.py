@@ -9,7 +9,7 @@ one (the noise-free evaluator of `learning/evaluate.py`), the same scoring.
 - `sb3_td3_matched`: stable-baselines3's TD3 (what a user tries after DDPG), the matched DDPG's settings;
 - `sb3_sac`: stable-baselines3's SAC, its defaults (3e-4, entropy tuning) but our networks, batch, random steps;
 - `cma_es`: no learning: CMA-ES (`cma`) over fixed actions, each candidate one training episode paid its return;
-  the greedy episode runs the distribution's mean.
+  the greedy episode runs the distribution's mean (`xfavorite`, in the action box).
 
 Each returns a `Run`: per episode the training episode's record (return, reward terms, termination, action
 spread) and the greedy evaluation after it.
@@ -29,7 +29,7 @@ from bench.learning_tasks import Task
 
 LEARNERS = ("ours", "sb3_ddpg_matched", "sb3_ddpg_default", "sb3_td3_matched", "sb3_sac", "cma_es")
 #: The training record's keys kept in a result file (the rest is in the training log where there is one).
-TRAINING_KEYS = ("return", "steps", "termination", "forward_velocity_cm_per_s", "lateral_drift_cm",
+TRAINING_KEYS = ("return", "step_rewards", "steps", "termination", "forward_velocity_cm_per_s", "lateral_drift_cm",
                  "heading_change_deg", "reward_terms", "mean_action", "action_spread")
 
 
@@ -73,10 +73,17 @@ def _keep_our_episode(env: Any) -> Any:  # noqa: ANN401 - a gymnasium wrapper ma
     import gymnasium
 
     class KeepEpisode(gymnasium.Wrapper):
+        rewards = 0.0
+
+        def reset(self, **kwargs: Any) -> tuple:  # noqa: ANN401
+            self.rewards = 0.0
+            return self.env.reset(**kwargs)
+
         def step(self, action: np.ndarray) -> tuple:
             obs, reward, terminated, truncated, info = self.env.step(action)
-            if "episode" in info:
-                info = {**info, "hexapod_episode": info["episode"]}
+            self.rewards += float(reward)
+            if "episode" in info:        # with the rewards SB3 was given, summed here (a check on the record's)
+                info = {**info, "hexapod_episode": {**info["episode"], "step_rewards": self.rewards}}
             return obs, reward, terminated, truncated, info
 
     return KeepEpisode(env)
@@ -197,9 +204,10 @@ def run_cma_es(t: Task, seed: int, episodes: int, sigma: float = 0.3) -> Run:
             for x in candidates[: episodes - len(run.episodes)]:
                 training = _episode(env, np.asarray(x, dtype=np.float32))
                 returns.append(training["return"])
-                key = tuple(np.round(strategy.mean, 12))
+                favourite = np.asarray(strategy.result.xfavorite)      # the mean in the action box (cma's bounds
+                key = tuple(np.round(favourite, 12))                   # map its internal mean onto the box)
                 if key not in greedy:
-                    greedy[key] = evaluator(FixedAction(config, action_values(config, strategy.mean)))
+                    greedy[key] = evaluator(FixedAction(config, action_values(config, favourite)))
                 run.episodes.append(_record(len(run.episodes) + 1, training, greedy[key]))
             if len(returns) == len(candidates):
                 strategy.tell(candidates, [-r for r in returns])
@@ -211,12 +219,15 @@ def run_cma_es(t: Task, seed: int, episodes: int, sigma: float = 0.3) -> Run:
 
 
 def _episode(env: Any, action: np.ndarray) -> dict:  # noqa: ANN401 - a HexapodEnv
-    """One training episode of a fixed action (the env resets itself first); its summary."""
+    """One training episode of a fixed action (the env resets itself first); its summary, with the sum of the
+    rewards the env returned."""
     env.reset()
+    rewards = 0.0
     while True:
-        _, _, terminated, truncated, info = env.step(action)
+        _, reward, terminated, truncated, info = env.step(action)
+        rewards += float(reward)
         if terminated or truncated:
-            return info["episode"]
+            return {**info["episode"], "step_rewards": rewards}
 
 
 RUNNERS: dict[str, Callable[..., Run]] = {

@@ -15,6 +15,7 @@ holds the summary and the table to the seed files.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import subprocess
@@ -24,7 +25,7 @@ import time
 from pathlib import Path
 
 from bench.learners import LEARNERS, RUNNERS
-from bench.learning_stats import censored_episodes, episodes_to, over_seeds, stays_from
+from bench.learning_stats import MIN_STAY, censored_episodes, episodes_to, over_seeds, stays_from
 from bench.learning_tasks import RESULTS_DIR, ROOT, TASKS, task
 
 
@@ -94,6 +95,14 @@ def run_all(jobs: list[tuple[str, str, int]], episodes: int, parallel: int) -> N
 
 # ----------------------------------------------------------------------------- the summary
 
+#: The final greedy score is the mean of this many last greedy episodes.
+FINAL_EPISODES = 3
+
+
+def final_score(curve: list[float]) -> float:
+    return sum(curve[-FINAL_EPISODES:]) / len(curve[-FINAL_EPISODES:])
+
+
 def score_curve(run: dict) -> list[float]:
     from bench.learning_reference import score
 
@@ -101,10 +110,15 @@ def score_curve(run: dict) -> list[float]:
 
 
 def learner_summary(runs: list[dict], reference_cm_per_s: float) -> dict:
-    """One learner on one task over its seeds."""
+    """One learner on one task over its seeds (every run with the same budget). `final`: the mean score of the
+    last FINAL_EPISODES greedy episodes (one greedy episode is a single sample of a policy that may still move)."""
     level = LEVEL * reference_cm_per_s
-    budget = min(len(r["episodes"]) for r in runs)
-    curves = [score_curve(r)[:budget] for r in runs]
+    budgets = {len(r["episodes"]) for r in runs}
+    if len(budgets) != 1:
+        raise ValueError(f"{runs[0]['task']}/{runs[0]['learner']}: runs of {sorted(budgets)} episodes; a summary "
+                         "compares runs of one budget (remove the others or rerun them)")
+    budget = budgets.pop()
+    curves = [score_curve(r) for r in runs]
     reach = [episodes_to(c, level) for c in curves]
     stay = [stays_from(c, level) for c in curves]
     finals = [r["episodes"][budget - 1]["evaluation"] for r in runs]
@@ -117,8 +131,8 @@ def learner_summary(runs: list[dict], reference_cm_per_s: float) -> dict:
                    if f.get("action_spread") else float("nan") for f in finals]
     return {
         "seeds": [r["seed"] for r in runs], "episodes": budget,
-        "final_cm_per_s": over_seeds([c[-1] for c in curves]).as_dict(),
-        "final_fraction_of_reference": over_seeds([c[-1] / reference_cm_per_s for c in curves]).as_dict(),
+        "final_cm_per_s": over_seeds([final_score(c) for c in curves]).as_dict(),
+        "final_fraction_of_reference": over_seeds([final_score(c) / reference_cm_per_s for c in curves]).as_dict(),
         "episodes_to_level": over_seeds([censored_episodes(e, budget) for e in reach]).as_dict(),
         "stays_from_level": over_seeds([censored_episodes(e, budget) for e in stay]).as_dict(),
         "reached": sum(e is not None for e in reach), "stayed": sum(e is not None for e in stay),
@@ -133,13 +147,17 @@ def learner_summary(runs: list[dict], reference_cm_per_s: float) -> dict:
 
 def summarise() -> dict:
     """Every task with a reference and at least one run: its learners over their seeds."""
-    from bench.learning_reference import load_reference, reference_path
+    from bench.learning_reference import best_return_at, check_reward, load_reference, reference_path, score
+    from learning.config import parse_learning
 
     summary: dict = {"level": LEVEL, "tasks": {}}
     for name in TASKS:
         if not reference_path(name).exists():
             continue
         reference = load_reference(name)
+        reward = dataclasses.asdict(parse_learning(task(name).variant(1)).reward)
+        check_reward(reference, reward)
+        best_return = best_return_at(reference, reward["torque_cost"])
         learners = {}
         for learner in LEARNERS:
             files = sorted((RESULTS_DIR / name / learner).glob("seed*.json"))
@@ -149,11 +167,15 @@ def summarise() -> dict:
         summary["tasks"][name] = {"reference_cm_per_s": reference["reference_cm_per_s"],
                                   "reference_action": reference["best"]["action"],
                                   "default_cm_per_s": reference["default_cm_per_s"],
+                                  "best_return_cm_per_s": score(best_return),
                                   "default_fraction": reference["default_fraction"], "learners": learners}
     return summary
 
 
-def _interval(summary: dict, digits: int = 2) -> str:
+def _interval(summary: dict, digits: int = 2, never: int | None = None) -> str:
+    """median [low, high]; `never`: the censored value (budget + 1), printed as "never" where it is all there is."""
+    if never is not None and summary["median_low"] == summary["median_high"] == never:
+        return "never"
     if summary["n_seeds"] == 1:
         return f"{summary['median']:.{digits}f} (1 seed)"
     return f"{summary['median']:.{digits}f} [{summary['median_low']:.{digits}f}, {summary['median_high']:.{digits}f}]"
@@ -172,15 +194,18 @@ def _behaviour(s: dict) -> str:
 def markdown_table(summary: dict) -> str:
     """The README's table: per task, the reference and the default, then each learner's medians over seeds with
     their bootstrap 95 % intervals."""
-    lines = [f"Medians over seeds with bootstrap 95 % intervals; the level is {100 * summary['level']:.0f} % of the "
-             "task's reference optimum; an episode count of budget + 1 means never (`reached`/`stayed` count the "
-             "seeds that did).", ""]
+    lines = [f"Medians over seeds with bootstrap 95 % intervals; final: the mean of the last {FINAL_EPISODES} greedy "
+             f"episodes; the level is {100 * summary['level']:.0f} % of the task's reference optimum; an episode count "
+             "of budget + 1 means never (`reached`/`stayed` count the seeds that did; a stay must last "
+             f"{MIN_STAY} episodes).", ""]
     for name, t in summary["tasks"].items():
         if not t["learners"]:
             continue
         action = ", ".join(f"{k.split('.')[1]} {v:.3g}" for k, v in t["reference_action"].items())
         lines += [f"**{name}**: reference {t['reference_cm_per_s']:.2f} cm/s ({action}); CPG default "
-                  f"{t['default_cm_per_s']:.2f} cm/s ({100 * t['default_fraction']:.0f} %)", "",
+                  f"{t['default_cm_per_s']:.2f} cm/s ({100 * t['default_fraction']:.0f} %); the fixed action of the "
+                  f"highest return (what the reward favours) scores {t['best_return_cm_per_s']:.2f} "
+                  f"({100 * t['best_return_cm_per_s'] / t['reference_cm_per_s']:.0f} %)", "",
                   "| learner | seeds | final greedy (cm/s) | final / reference | episodes to the level (reached) "
                   "| stays from (stayed) | final greedy: drift cm, heading deg, step change / range "
                   "| torque ends (training) |",
@@ -188,8 +213,9 @@ def markdown_table(summary: dict) -> str:
         for learner, s in t["learners"].items():
             lines.append(f"| {learner} | {len(s['seeds'])} | {_interval(s['final_cm_per_s'])} | "
                          f"{_interval(s['final_fraction_of_reference'])} | "
-                         f"{_interval(s['episodes_to_level'], 0)} ({s['reached']}) | "
-                         f"{_interval(s['stays_from_level'], 0)} ({s['stayed']}) | {_behaviour(s)} | "
+                         f"{_interval(s['episodes_to_level'], 0, s['episodes'] + 1)} ({s['reached']}) | "
+                         f"{_interval(s['stays_from_level'], 0, s['episodes'] + 1)} ({s['stayed']}) | "
+                         f"{_behaviour(s)} | "
                          f"{s['training_episodes_ending_on_torque']} of {s['training_episodes']} |")
         lines.append("")
     return "\n".join(lines).rstrip()
@@ -207,7 +233,8 @@ def overview_table(summary: dict) -> str:
         lines.append(f"| {name} | {t['reference_cm_per_s']:.2f} | {t['default_cm_per_s']:.2f} "
                      f"({100 * t['default_fraction']:.0f} %) | {_interval(ours['final_cm_per_s'])} | "
                      f"{_interval(sb3['final_cm_per_s']) if sb3 else '-'} | "
-                     f"{_interval(ours['stays_from_level'], 0)} ({ours['stayed']} of {len(ours['seeds'])}) |")
+                     f"{_interval(ours['stays_from_level'], 0, ours['episodes'] + 1)} ({ours['stayed']} of "
+                     f"{len(ours['seeds'])}) |")
     return "\n".join(lines)
 
 
@@ -248,8 +275,8 @@ def write_summary() -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tasks", nargs="*", default=None, help=f"default: every task with a reference "
-                                                                 f"({', '.join(TASKS)})")
+    parser.add_argument("--tasks", nargs="*", default=None, choices=list(TASKS),
+                        help="default: every task with a reference")
     parser.add_argument("--learners", nargs="*", default=list(LEARNERS), choices=LEARNERS)
     parser.add_argument("--seeds", type=int, default=len(SEEDS), help="seeds 1..N")
     parser.add_argument("--episodes", type=int, default=EPISODES)
@@ -264,8 +291,17 @@ def main() -> None:
         from bench.learning_reference import reference_path
 
         names = args.tasks if args.tasks is not None else [n for n in TASKS if reference_path(n).exists()]
-        jobs = [(n, learner, seed) for seed in range(1, args.seeds + 1) for n in names for learner in args.learners
-                if not run_path(n, learner, seed).exists()]
+        missing = [n for n in names if not reference_path(n).exists()]
+        if missing:
+            parser.error(f"no reference for {', '.join(missing)}: run python -m bench.learning_reference "
+                         f"{' '.join(missing)} first")
+        wanted = [(n, learner, seed) for seed in range(1, args.seeds + 1) for n in names for learner in args.learners]
+        other_budget = [job for job in wanted if run_path(*job).exists()
+                        and json.loads(run_path(*job).read_text())["episodes_budget"] != args.episodes]
+        if other_budget:
+            parser.error(f"{len(other_budget)} result file(s) hold runs of another budget than --episodes "
+                         f"{args.episodes} (e.g. {run_path(*other_budget[0])}); remove them or pass their budget")
+        jobs = [job for job in wanted if not run_path(*job).exists()]
         print(f"{len(jobs)} runs to do ({args.jobs} at a time)", flush=True)
         run_all(jobs, args.episodes, args.jobs)
     summary = write_summary()

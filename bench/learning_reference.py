@@ -14,6 +14,7 @@ CMA-ES (`cma`) from the CPG default, then Nelder-Mead from its best. Every evalu
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import json
 import math
@@ -172,13 +173,45 @@ def reference(task_name: str, workers: int = 2, progress: Callable[[str], None] 
         default_result = default.result()
     everything = [r for stage in stages.values() for r in stage]
     best = max(everything, key=lambda r: r["score"])
+    # what the learners are paid for: the fixed action of the highest return, and its score (where the reward's
+    # costs, e.g. the heading's, pull away from the fastest action, a learner's 95 % of the reference may not exist)
+    best_return = max(everything, key=lambda r: r["return"])
     stage_best = {name: max(r["score"] for r in stage) for name, stage in stages.items()}
+    from learning.config import parse_learning
+
+    reward = dataclasses.asdict(parse_learning(t.variant(REFERENCE_SEED)).reward)
     return {"task": task_name, "scenario": t.scenario, "omega_rad_per_s": t.omega_rad_per_s, "extended": t.extended,
-            "best": best, "reference_cm_per_s": best["score"], "default": default_result,
+            "reward": reward,
+            "best": best, "reference_cm_per_s": best["score"], "best_return": best_return,
+            "best_return_cm_per_s": best_return["score"], "default": default_result,
             "default_cm_per_s": default_result["score"],
             "default_fraction": default_result["score"] / best["score"] if best["score"] > 0 else math.nan,
             "stage_best_cm_per_s": stage_best, "evaluations": sum(len(s) for s in stages.values()),
             "wall_s": time.perf_counter() - started, "stages": stages}
+
+
+def best_return_at(reference: dict, torque_cost: float) -> dict:
+    """The recorded evaluation of the highest return with the torque cost's weight at `torque_cost` instead of
+    the one the search ran with (the term is linear in its weight; the other terms do not depend on it)."""
+    recorded = reference["reward"]["torque_cost"]
+
+    def reweighted(e: dict) -> float:
+        torque = e["reward_terms"]["torque"]
+        return e["return"] - torque + (torque * torque_cost / recorded if recorded else 0.0)
+
+    everything = [e for stage in reference["stages"].values() for e in stage]
+    if recorded == 0 and torque_cost != 0:
+        raise ValueError("the reference ran without a torque cost: its evaluations cannot be reweighted")
+    return max(everything, key=reweighted)
+
+
+def check_reward(reference: dict, reward: dict) -> None:
+    """ValueError unless the reference ran with `reward` but for the torque weight (which best_return_at
+    reweights)."""
+    differ = [k for k, v in reward.items() if k != "torque_cost" and reference["reward"].get(k) != v]
+    if differ:
+        raise ValueError(f"{reference['task']}: its reference ran with another reward ({', '.join(differ)}): "
+                         f"run python -m bench.learning_reference {reference['task']} --force")
 
 
 def reference_path(task_name: str) -> Path:
@@ -191,7 +224,8 @@ def load_reference(task_name: str) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("tasks", nargs="*", default=list(TASKS), help=f"tasks (default: all: {', '.join(TASKS)})")
+    parser.add_argument("tasks", nargs="*", default=list(TASKS), choices=list(TASKS), metavar="TASK",
+                        help=f"tasks (default: all: {', '.join(TASKS)})")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--force", action="store_true", help="search again where a result file exists")
     args = parser.parse_args()

@@ -14,8 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: Bootstrap resamples of an interval (rliable's default is 2000; the interval's ends move by about 1 % of its
-#: width between 2000 and 20000 resamples on five seeds).
+#: Bootstrap resamples of an interval (rliable's default).
 BOOTSTRAP_REPS = 2000
 
 
@@ -27,15 +26,21 @@ def episodes_to(curve: Sequence[float], level: float) -> int | None:
     return None
 
 
-def stays_from(curve: Sequence[float], level: float) -> int | None:
-    """The first episode from which every later score reaches `level` (None if the last one does not)."""
+#: Episodes a stay must last to count as one: a curve that reaches the level only in its last episode or two has
+#: not been seen to stay there (the budget cuts it off).
+MIN_STAY = 3
+
+
+def stays_from(curve: Sequence[float], level: float, min_stay: int = MIN_STAY) -> int | None:
+    """The first episode from which every later score reaches `level`, if that is at least `min_stay` episodes
+    before the end (counting itself); None otherwise."""
     first = None
     for episode, score in enumerate(curve, start=1):
         if score >= level:
             first = first or episode
         else:
             first = None
-    return first
+    return first if first is not None and len(curve) - first + 1 >= min_stay else None
 
 
 def censored_episodes(episode: int | None, budget: int) -> int:

@@ -29,7 +29,9 @@ if TYPE_CHECKING:
     from learning.ddpg import Ddpg
 
 #: The on-disk format's version; a file of another version is refused, not guessed at (1: pickled .pt files).
-CHECKPOINT_VERSION = 2
+#: 3: Table 6's costs at their own thresholds and the heading in the orientation cost, episode records with the
+#: reward terms (the learning-rigor issue); a version-2 file trained on another reward and is refused.
+CHECKPOINT_VERSION = 3
 #: The safetensors metadata's "format" of a checkpoint and of a policy file.
 CHECKPOINT_FORMAT, POLICY_FORMAT = "hexapod-checkpoint", "hexapod-policy"
 #: The keys of the saved payload (a dict, so the file reads without this module's classes).
@@ -205,6 +207,10 @@ def _read_either(path: Path) -> tuple[dict, str]:
         with safe_open(str(path), framework="pt") as stored:
             metadata = stored.metadata() or {}
             kind = metadata.get("format")
+            if kind in (CHECKPOINT_FORMAT, POLICY_FORMAT) and metadata.get("version") == "2":
+                raise CheckpointError(str(path), "a version-2 checkpoint, from before Table 6's costs got their own "
+                                                 "thresholds and the heading joined the orientation cost: its "
+                                                 "policy learned another reward; train again")
             if kind not in (CHECKPOINT_FORMAT, POLICY_FORMAT) or metadata.get("version") != str(CHECKPOINT_VERSION):
                 raise CheckpointError(str(path), f"not a hexapod training checkpoint or policy (format "
                                                  f"{CHECKPOINT_VERSION})")

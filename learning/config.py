@@ -57,14 +57,17 @@ class RewardConfig:
     """Eq. (23) integrated over the action period, Table 6's costs, Table 7's terminal reward.
 
     Table 6's speed and torque costs start at the actuator's own maxima (the servo's no-load speed and stall
-    torque), below Table 7's events (1.25 x those, `SafetyConfig`), so they act before an episode ends: with the
-    weights below one joint at Table 7's limit costs about 1 (0.91 for speed, 1.07 for torque), what one period
-    of walking at 10 cm/s earns (kv 10 per m)."""
+    torque), below Table 7's events (1.25 x those, `SafetyConfig`), so they act before an episode ends. Weights:
+    one joint at Table 7's speed limit costs 0.91 (what a period at 9 cm/s earns), at its torque limit 0.27. The
+    torque weight is the largest that keeps the reward's best fixed action the fastest one on sand paper, where
+    a back-driven servo brakes above its stall torque at every stride: in the benchmark's reference search
+    (bench/results/learning/sand_paper_omega3.14) the return's best fixed action walks at the fastest one's
+    speed with weights up to 10, and at a third of it with 20 (the cost then outweighs the progress)."""
 
     kv_per_m: float = 10.0                #: weight of the forward displacement (eq. 23's Kv v_x, times the period)
     ke: float = 0.05                      #: weight of int (|tau . qdot| + sum tau^2) dt over the period (eq. 23's Ke)
     joint_speed_cost: float = 1.0         #: Table 6: || max(|qdot| - cost_joint_speed, 0) ||^2 (peaks in the period)
-    torque_cost: float = 20.0             #: Table 6: || max(|tau| - cost_joint_torque, 0) ||^2 (peaks in the period)
+    torque_cost: float = 5.0              #: Table 6: || max(|tau| - cost_joint_torque, 0) ||^2 (peaks in the period)
     cost_joint_speed_rad_per_s: float = SERVO.no_load_speed_rad_per_s   #: Table 6's qdot_max: 3.81 rad/s
     cost_joint_torque_nm: float = SERVO.stall_torque_nm                  #: Table 6's tau_max: 0.925 N.m
     orientation_cost: float = 1.0         #: Table 6: || (roll, pitch - slope, yaw) ||^2 at the period's end (rad^2)

@@ -38,8 +38,8 @@ MEANINGS: dict[str, tuple[str, str]] = {
     "reward.joint_speed_cost": ("number >= 0", "Table 6: squared excess of the period's peak joint speed over "
                                 "`reward.cost_joint_speed_rad_per_s`"),
     "reward.torque_cost": ("number >= 0", "Table 6: squared excess of the period's peak joint torque over "
-                           "`reward.cost_joint_torque_nm` (20: one joint at Table 7's limit costs about what a "
-                           "period at 10 cm/s earns)"),
+                           "`reward.cost_joint_torque_nm` (5: the largest weight, by tens, that keeps the "
+                           "reward's best fixed action on sand paper the fastest one; `learning/config.py`)"),
     "reward.cost_joint_speed_rad_per_s": ("number > 0", "Table 6's maximum joint speed, where its cost starts: the "
                                           "servo's no-load speed at 7.4 V (below Table 7's event, 1.25 x)"),
     "reward.cost_joint_torque_nm": ("number > 0", "Table 6's maximum torque, where its cost starts: the servo's "

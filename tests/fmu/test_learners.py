@@ -26,7 +26,8 @@ def test_every_learner_runs_its_budget_with_a_greedy_episode_after_each(learner,
     for record in run.episodes:
         training, evaluation = record["training"], record["evaluation"]
         assert training["steps"] == 3 and set(training["reward_terms"]) >= {"progress", "torque", "orientation"}
-        assert sum(training["reward_terms"].values()) == pytest.approx(training["return"], rel=1e-9, abs=1e-12)
+        given = training.get("step_rewards", training["return"])   # ours: the trainer's own sum of the rewards
+        assert sum(training["reward_terms"].values()) == pytest.approx(given, rel=1e-9, abs=1e-12)
         assert evaluation["steps"] == 3 and evaluation["completed"] is True
         assert set(evaluation["action_spread"]) == {"cpg.mu", "cpg.phi_hk"}
     json.dumps(run.as_dict(), default=float)         # what run_one writes

@@ -184,3 +184,12 @@ def test_what_is_not_a_checkpoint_is_named(tmp_path, content, message):
     with pytest.raises(CheckpointError, match=message) as error:
         Checkpoint.load(path)
     assert str(error.value).startswith(f"{path}: ")
+
+
+def test_a_version_2_checkpoint_is_refused_with_the_reason(tmp_path):
+    """Version 2 trained on the reward before Table 6's costs got their own thresholds: named, not decoded."""
+    path = tmp_path / "old.safetensors"
+    _crafted(path, {"version": 2}, version="2")
+    for load in (Checkpoint.load, Policy.load):
+        with pytest.raises(CheckpointError, match="version-2 checkpoint.*train again"):
+            load(path)

@@ -58,19 +58,12 @@ def test_reward_terms_of_excess_and_slope_by_hand():
 
 def test_table6_costs_start_below_table7_events():
     """The default cost thresholds are the servo's maxima, Table 7's events 1.25 x those: a period can pay the
-    cost without ending the episode (the costs act before the limits), and one joint at the event's threshold
-    costs about one period of walking at 10 cm/s (the weights' rationale in RewardConfig)."""
+    cost without ending the episode (the costs act before the limits)."""
     from learning.config import RewardConfig, SafetyConfig
 
     reward, safety = RewardConfig(), SafetyConfig()
     assert reward.cost_joint_torque_nm < safety.max_joint_torque_nm
     assert reward.cost_joint_speed_rad_per_s < safety.max_joint_speed_rad_per_s
-    at_torque_event = reward.torque_cost * (safety.max_joint_torque_nm - reward.cost_joint_torque_nm) ** 2
-    at_speed_event = reward.joint_speed_cost * (safety.max_joint_speed_rad_per_s
-                                                - reward.cost_joint_speed_rad_per_s) ** 2
-    one_period_at_10_cm_per_s = reward.kv_per_m * 0.10
-    assert 0.8 < at_torque_event / one_period_at_10_cm_per_s < 1.25
-    assert 0.8 < at_speed_event / one_period_at_10_cm_per_s < 1.25
 
 
 # ---------------------------------------------------------------- bounds (issue 19, row 6)

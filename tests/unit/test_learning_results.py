@@ -25,6 +25,8 @@ def test_a_reference_is_the_best_of_its_recorded_evaluations(name):
     for evaluation in evaluations:
         assert evaluation["score"] == score(evaluation)
     assert reference["reference_cm_per_s"] == max(e["score"] for e in evaluations) == reference["best"]["score"]
+    assert reference["best_return"]["return"] == max(e["return"] for e in evaluations)
+    assert reference["best_return_cm_per_s"] == reference["best_return"]["score"]
     assert reference["default_cm_per_s"] == score(reference["default"])
     assert reference["default"]["action"] == TASKS[name].default_action()
 
@@ -54,3 +56,19 @@ def test_every_seed_file_ran_its_budget():
         assert [e["episode"] for e in run["episodes"]] == list(range(1, run["episodes_budget"] + 1)), path
         assert (run["task"], run["learner"], f"seed{run['seed']}.json") == (path.parts[-3], path.parts[-2],
                                                                               path.name)
+
+
+def test_the_torque_weight_keeps_the_fastest_fixed_action_the_rewards_best_on_sand_paper():
+    """learning/config.py's reason for a torque weight of 5: in the sand-paper reference search the fixed action of
+    the highest return walks within 1 % of the fastest one for every weight up to 10, and at under half its
+    speed with 20."""
+    from bench.learning_reference import best_return_at, load_reference
+    from learning.config import RewardConfig
+
+    if not reference_path("sand_paper_omega3.14").exists():
+        pytest.skip("no committed sand-paper reference yet")
+    reference = load_reference("sand_paper_omega3.14")
+    fastest = reference["reference_cm_per_s"]
+    for weight in (1.0, 2.0, RewardConfig().torque_cost, 10.0):
+        assert score(best_return_at(reference, weight)) >= 0.99 * fastest, weight
+    assert score(best_return_at(reference, 20.0)) < 0.5 * fastest

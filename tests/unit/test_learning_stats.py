@@ -23,8 +23,15 @@ def test_a_curve_that_ends_below_the_level_never_stays():
 
 
 def test_the_level_itself_counts_and_an_empty_curve_reaches_nothing():
-    assert episodes_to([7.0, 8.0], 8.0) == 2 and stays_from([7.0, 8.0], 8.0) == 2
+    assert episodes_to([7.0, 8.0, 8.0, 8.0], 8.0) == 2 and stays_from([7.0, 8.0, 8.0, 8.0], 8.0) == 2
     assert episodes_to([], 1.0) is None and stays_from([], 1.0) is None
+
+
+def test_a_stay_cut_off_by_the_budget_is_not_one():
+    """Reaching the level in the last two episodes is not staying there: MIN_STAY episodes are needed."""
+    assert stays_from([1.0, 1.0, 1.0, 9.0, 9.0], 8.0) is None
+    assert stays_from([1.0, 1.0, 9.0, 9.0, 9.0], 8.0) == 3
+    assert stays_from([1.0, 1.0, 9.0, 9.0, 9.0], 8.0, min_stay=4) is None
 
 
 def test_never_is_censored_at_the_budget_plus_one():
