@@ -5,7 +5,8 @@ The task: flat ground from the learning scenarios' start (mu 1.75, phi_hk 0: the
 forward), 15 episodes of 40 one-second steps, 100 of them random. The margin, measured on this machine
 (2026-12-17): the greedy episodes of untrained policies (seeds 1-10) walked -2.91 to 4.30 cm/s (the random
 actor's near-constant action lands anywhere on the phase circle); our trained policies (seeds 1-3) walked 8.62,
-8.72 and 8.78. The bar, 6.0 cm/s, is 1.7 cm/s above the best untrained seed and 2.6 below the worst trained
+8.72 and 8.78, stable-baselines3's matched DDPG 8.71, 8.78 and 8.79 (its untrained actor is ours: the same torch
+seed and layers give the same weights). The bar, 6.0 cm/s, is 1.7 cm/s above the best untrained seed and 2.6 below the worst trained
 one; the untrained policy of the same seed is checked to stay under it in the test itself.
 """
 
@@ -76,7 +77,16 @@ def test_stable_baselines3s_matched_ddpg_learns_on_our_env(evaluator):
 
         untrained = evaluator(Greedy())["settled_velocity_cm_per_s"]
         assert untrained < BAR_CM_PER_S, f"SB3's untrained policy already walks {untrained:.2f} cm/s"
-        model.learn(total_timesteps=EPISODES * config.episode_steps)
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        class Episodes(BaseCallback):                 # the same budget as ours: EPISODES episodes, however long
+            done = 0
+
+            def _on_step(self) -> bool:
+                self.done += int(self.locals["dones"][0])
+                return self.done < EPISODES
+
+        model.learn(total_timesteps=10**9, callback=Episodes())
         trained = evaluator(Greedy())["settled_velocity_cm_per_s"]
     finally:
         env.close()
