@@ -6,8 +6,8 @@ forward), 15 episodes of 40 one-second steps, 100 of them random. The margin, me
 (2026-12-17): the greedy episodes of untrained policies (seeds 1-10) walked -2.91 to 4.30 cm/s (the random
 actor's near-constant action lands anywhere on the phase circle); our trained policies (seeds 1-3) walked 8.62,
 8.72 and 8.78, stable-baselines3's matched DDPG 8.71, 8.78 and 8.79 (its untrained actor is ours: the same torch
-seed and layers give the same weights). The bar, 6.0 cm/s, is 1.7 cm/s above the best untrained seed and 2.6 below the worst trained
-one; the untrained policy of the same seed is checked to stay under it in the test itself.
+seed and layers give the same weights). The bar, 6.0 cm/s, is 1.7 cm/s above the best untrained seed and 2.6
+below the worst trained one; the untrained policy of the same seed is checked to stay under it in the test itself.
 """
 
 from __future__ import annotations
