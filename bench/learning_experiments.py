@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import os
 import subprocess
 import sys
@@ -201,7 +202,8 @@ def markdown_table(summary: dict) -> str:
     for name, t in summary["tasks"].items():
         if not t["learners"]:
             continue
-        action = ", ".join(f"{k.split('.')[1]} {v:.3g}" for k, v in t["reference_action"].items())
+        action = ", ".join(f"{k.split('.')[1]} {math.degrees(v):.0f} deg" if k.endswith("phi_hk")
+                           else f"{k.split('.')[1]} {v:.3g}" for k, v in t["reference_action"].items())
         lines += [f"**{name}**: reference {t['reference_cm_per_s']:.2f} cm/s ({action}); CPG default "
                   f"{t['default_cm_per_s']:.2f} cm/s ({100 * t['default_fraction']:.0f} %); the fixed action of the "
                   f"highest return (what the reward favours) scores {t['best_return_cm_per_s']:.2f} "
