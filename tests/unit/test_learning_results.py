@@ -72,3 +72,20 @@ def test_the_torque_weight_keeps_the_fastest_fixed_action_the_rewards_best_on_sa
     for weight in (1.0, 2.0, RewardConfig().torque_cost, 10.0):
         assert score(best_return_at(reference, weight)) >= 0.99 * fastest, weight
     assert score(best_return_at(reference, 20.0)) < 0.5 * fastest
+
+
+def test_the_readmes_reading_of_the_references_holds():
+    """learning/README.md reads the sand-paper and slope references in words and numbers: they must still say so."""
+    from bench.learning_reference import best_return_at, load_reference
+    from learning.config import RewardConfig
+
+    if not all(reference_path(n).exists() for n in ("sand_paper_omega3.14", "quadruped_slope_omega3.14")):
+        pytest.skip("the references the README reads are not committed")
+    sand = load_reference("sand_paper_omega3.14")
+    assert round(sand["reference_cm_per_s"], 2) == 8.74 and sand["default_cm_per_s"] == 0.0
+    assert sand["default"]["termination"] == "joint torque"
+    slope = load_reference("quadruped_slope_omega3.14")
+    straighter = best_return_at(slope, RewardConfig().torque_cost)
+    assert round(score(straighter) / slope["reference_cm_per_s"], 2) == 0.68
+    assert abs(slope["best"]["lateral_drift_cm"]) > 500                              # metres in 200 s
+    assert abs(straighter["lateral_drift_cm"]) < abs(slope["best"]["lateral_drift_cm"]) / 2     # straighter
