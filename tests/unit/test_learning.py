@@ -125,3 +125,47 @@ def test_every_upper_bound_is_enforced_at_its_key():
         with pytest.raises(ScenarioError) as error:
             parse_learning(scenario)
         assert error.value.key_path == f"learning.{key}" and "must be at most" in str(error.value), key
+
+
+def test_the_action_spread_of_phases_is_circular_and_its_steps_go_the_short_way():
+    """sd = sqrt(-2 ln R) on the circle, by hand for two phases 2a apart (R = cos a); a phase alternating across
+    +-pi changes by 0.2 rad a step, not by 2 pi - 0.2; a plain range by its own sd and |diff|."""
+    import math
+
+    from learning.config import PAPER_ACTIONS, LearningConfig
+    from learning.env import action_spread_values
+
+    config = LearningConfig(actions=PAPER_ACTIONS)
+    mu, phase = PAPER_ACTIONS
+
+    def actions(mus: list[float], phases: list[float]) -> list[np.ndarray]:
+        return [np.array([mu.normalized(m), phase.normalized(p)]) for m, p in zip(mus, phases, strict=True)]
+
+    a = 0.6
+    spread = action_spread_values(config, actions([1.0, 2.0, 1.0, 2.0], [a, -a, a, -a]))
+    assert spread["cpg.phi_hk"]["sd"] == pytest.approx(math.sqrt(-2 * math.log(math.cos(a))))
+    assert spread["cpg.phi_hk"]["step_change"] == pytest.approx(2 * a)
+    assert spread["cpg.mu"] == {"sd": pytest.approx(0.5), "step_change": pytest.approx(1.0)}
+    across = action_spread_values(config, actions([1.0] * 4, [math.pi - 0.1, -math.pi + 0.1] * 2))
+    assert across["cpg.phi_hk"]["step_change"] == pytest.approx(0.2)
+
+
+def test_an_episode_record_wraps_the_heading_and_counts_the_terminal_reward():
+    """Yaw 3.1 to -3.1 rad is a turn of +4.6 deg, not -355; the return is every term, the terminal one too."""
+    import math
+
+    from learning.config import PAPER_ACTIONS, LearningConfig
+    from learning.env import EpisodeTotals
+    from learning.features import REWARD_TERMS, Reading
+
+    def reading(t: float, yaw: float) -> Reading:
+        return Reading(t, np.array([0.0, 0.0, 0.1]), 0.1, np.zeros(3), np.zeros(3), np.array([0.0, 0.0, yaw]),
+                       np.zeros(18), np.zeros(18), 0.0, 0.0, np.zeros(18), np.zeros(18), 0.05, np.zeros(2), False,
+                       np.zeros(6))
+
+    totals = EpisodeTotals(LearningConfig(actions=PAPER_ACTIONS))
+    terms = dict.fromkeys(REWARD_TERMS, 0.0) | {"progress": 0.5, "terminal": -10.0}
+    totals.add(terms, np.zeros(2), 1.0)
+    summary = totals.summary(reading(0.0, 3.1), reading(1.0, -3.1), "joint torque")
+    assert summary["heading_change_deg"] == pytest.approx(math.degrees(2 * math.pi - 6.2))
+    assert summary["return"] == pytest.approx(-9.5) and summary["reward_terms"]["terminal"] == -10.0

@@ -39,9 +39,11 @@ def test_never_is_censored_at_the_budget_plus_one():
 
 
 def test_iqm_is_the_mean_of_the_middle_half():
-    values = [100.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, -50.0]   # sorted: -50 1 2 | 3 4 5 6 | ... : middle half 2..5
+    values = [100.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, -50.0]   # sorted: -50 1 | 2 3 4 5 | 6 100: middle half 2..5
     assert iqm(values) == pytest.approx(np.mean([2.0, 3.0, 4.0, 5.0]))
     assert iqm(values) != pytest.approx(np.mean(values))
+    skewed = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 100.0]     # a quarter off each end, not a fifth
+    assert iqm(skewed) == pytest.approx(3.5)
 
 
 def _percentile_bootstrap(values: np.ndarray, statistic: str, reps: int, rng: np.random.Generator

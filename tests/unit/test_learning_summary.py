@@ -54,3 +54,22 @@ def test_the_search_wraps_the_phase_and_clips_the_amplitude():
     values = _values("flat_omega3.14", [1.2, 1.1])             # mu past its top, phi_hk 0.1 past +pi
     assert values["cpg.mu"] == 3.0
     assert values["cpg.phi_hk"] == pytest.approx(-math.pi + 0.1 * math.pi)
+
+
+def _summary(row: dict) -> dict:
+    return {"level": 0.95, "tasks": {"flat_omega3.14": {
+        "reference_cm_per_s": 10.0, "reference_action": {"cpg.mu": 2.0, "cpg.phi_hk": 1.5},
+        "default_cm_per_s": 8.0, "default_fraction": 0.8, "best_return_cm_per_s": 9.9, "learners": {"ours": row}}}}
+
+
+def test_the_table_says_reached_and_stayed_apart_and_never_only_where_no_seed_got_there():
+    runs = [_run(1, [1, 9, 9.6, 9.7, 9.8]), _run(2, [1, 2, 9.6, 9.6, 9.6]), _run(3, [9.6, 1, 1, 9.6, 9.6])]
+    row = experiments.learner_summary(runs, reference_cm_per_s=10.0)
+    table = experiments.markdown_table(_summary(row))
+    assert "| 3 [1, 3] (3) | 3 [3, 6] (2) |" in table                       # reached 3 seeds, stayed 2
+    assert "| 3 [3, 6] (2 of 3) |" in experiments.overview_table(_summary(row))   # the overview's stay column
+    mostly_never = [_run(1, [1, 1, 9.6, 9.6, 9.6]), _run(2, [1, 1, 1, 1, 1]), _run(3, [2, 2, 2, 2, 2])]
+    row = experiments.learner_summary(mostly_never, reference_cm_per_s=10.0)
+    assert row["stays_from_level"]["median"] == 6
+    line = next(r for r in experiments.markdown_table(_summary(row)).splitlines() if r.startswith("| ours |"))
+    assert line.split("|")[6].strip() == "6 [3, 6] (1)"            # one seed stayed: an interval, not "never"
