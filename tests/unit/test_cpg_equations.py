@@ -59,8 +59,9 @@ def test_hip_signal_is_x_at_duty_one_half():
 def test_hip_forward_sweep_lasts_the_swing_share(duty):
     half_width = math.pi * (1 - duty)
     psi = np.linspace(-math.pi, math.pi, 20001)
-    signal = np.array([float(ca.evalf(hip_signal(ca.DM(math.cos(a)), ca.DM(math.sin(a)), half_width)))
-                       for a in psi])
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    shaped = ca.Function("hip_signal", [x, y], [hip_signal(x, y, half_width)]).map(psi.size)
+    signal = np.asarray(shaped(np.cos(psi)[None, :], np.sin(psi)[None, :])).ravel()   # the same expression, mapped
     rising = np.diff(signal) > 0
     assert rising.mean() == pytest.approx(1 - duty, abs=1e-3)
     assert np.max(np.abs(np.diff(signal))) < 1e-3  # continuous, also across psi = +-pi
