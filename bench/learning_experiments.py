@@ -27,14 +27,7 @@ from pathlib import Path
 
 from bench.learners import LEARNERS, RUNNERS
 from bench.learning_stats import MIN_STAY, censored_episodes, episodes_to, over_seeds, stays_from
-from bench.learning_tasks import RESULTS_DIR, ROOT, TASKS, task
-
-
-def task_actions(task_name: str) -> tuple:
-    """The task's action specs (learning.config.ActionSpec)."""
-    from learning.config import parse_learning
-
-    return parse_learning(task(task_name).variant(1)).actions
+from bench.learning_tasks import RESULTS_DIR, ROOT, TASKS, task, task_actions
 
 EPISODES = 30
 SEEDS = (1, 2, 3, 4, 5)
@@ -80,8 +73,9 @@ def run_all(jobs: list[tuple[str, str, int]], episodes: int, parallel: int) -> N
                        "--episodes", str(episodes)]
             log = RUN_LOGS / f"{job[0]}-{job[1]}-seed{job[2]}.log"
             log.parent.mkdir(parents=True, exist_ok=True)
-            running.append((job, subprocess.Popen(command, cwd=ROOT, stdout=log.open("w"), stderr=subprocess.STDOUT),
-                            time.perf_counter()))
+            with log.open("w") as output:             # the child holds its own copy of the descriptor
+                running.append((job, subprocess.Popen(command, cwd=ROOT, stdout=output, stderr=subprocess.STDOUT),
+                                time.perf_counter()))
         time.sleep(1.0)
         for item in list(running):
             job, process, started = item

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import functools
 import json
 import math
 import time
@@ -25,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.learning_tasks import RESULTS_DIR, TASKS, Task, task
+from bench.learning_tasks import RESULTS_DIR, TASKS, Task, task, task_actions
 
 #: Evaluations of one Nelder-Mead refinement.
 REFINE_EVALUATIONS = 25
@@ -74,21 +73,14 @@ def evaluate_fixed(task_name: str, values: dict[str, float]) -> dict:
 
 # ----------------------------------------------------------------------------- searches
 
-@functools.cache
-def _actions(task_name: str) -> tuple:
-    from learning.config import parse_learning
-
-    return parse_learning(task(task_name).variant(REFERENCE_SEED)).actions
-
-
 def _normalised(task_name: str, values: dict[str, float]) -> np.ndarray:
-    return np.array([spec.normalized(values[spec.input]) for spec in _actions(task_name)])
+    return np.array([spec.normalized(values[spec.input]) for spec in task_actions(task_name)])
 
 
 def _values(task_name: str, x: np.ndarray) -> dict[str, float]:
     """Input values of a normalised point; a whole-circle action wraps, the others are clipped to their range."""
     values = {}
-    for spec, xi in zip(_actions(task_name), x, strict=True):
+    for spec, xi in zip(task_actions(task_name), x, strict=True):
         xi = ((xi + 1) % 2) - 1 if spec.circular else min(max(float(xi), -1.0), 1.0)
         values[spec.input] = spec.value(float(xi))
     return values

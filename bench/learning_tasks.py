@@ -8,6 +8,7 @@ A task is a scenario variant and a way to score a greedy episode; nothing here r
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -66,6 +67,14 @@ def _tasks() -> dict[str, Task]:
 
 
 TASKS = _tasks()
+
+
+@functools.cache
+def task_actions(name: str) -> tuple:
+    """The task's action specs (learning.config.ActionSpec), parsed once per process."""
+    from learning.config import parse_learning
+
+    return parse_learning(task(name).variant(1)).actions
 
 
 def task(name: str) -> Task:

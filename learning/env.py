@@ -88,7 +88,6 @@ class EpisodeTotals:
     """What the trainer reports of an episode: return and each reward term's sum, length, actions, energy."""
 
     config: LearningConfig
-    reward: float = 0.0
     steps: int = 0
     abs_work_j: float = 0.0
     actions: list[np.ndarray] = field(default_factory=list)
@@ -98,10 +97,14 @@ class EpisodeTotals:
         """One step: its reward terms (RewardTerms' fields, weighted and signed), the action, the work."""
         for name in REWARD_TERMS:
             self.terms[name] += float(terms[name])
-        self.reward += float(sum(terms[name] for name in REWARD_TERMS))
         self.steps += 1
         self.abs_work_j += abs_work_j
         self.actions.append(np.asarray(action, dtype=float))
+
+    @property
+    def reward(self) -> float:
+        """The episode's return: its terms' sums added up."""
+        return float(sum(self.terms.values()))
 
     def mean_action(self) -> dict[str, float]:
         return mean_action_values(self.config, self.actions)

@@ -26,7 +26,9 @@ from tests.helpers import LEARN_FLAT
 def _checkpoint() -> Checkpoint:
     scenario = load_scenario(LEARN_FLAT)
     config = parse_learning(scenario)
-    episode = EpisodeTotals(config, -1.5, 2, 0.25, [np.array([0.1, -0.2])])
+    episode = EpisodeTotals(config, 2, 0.25, [np.array([0.1, -0.2])],
+                            {"progress": 0.5, "energy": -2.0, "joint_speed": 0.0, "torque": 0.0,
+                             "orientation": 0.0, "height": 0.0, "terminal": 0.0})
     env_state = {"step_index": 3, "fmu_states": {"robot": b"\x00\x01raw", "cpg": b""},
                  "rng": {"bit_generator": "PCG64", "state": {"state": 2**127 + 5, "inc": 7}},
                  "last_action": np.array([0.5, 0.25]), "episode": episode, "start": None}
