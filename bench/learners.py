@@ -1,6 +1,9 @@
 """The learners of the learning benchmark (learning-rigor issue, item 2), each run the same way: a budget of
-training episodes on the task's env (reset noise from the seed), a greedy episode of its current policy after each
-one (the noise-free evaluator of `learning/evaluate.py`), the same scoring.
+training steps on the task's env (reset noise from the seed), counted in blocks of one whole episode's steps (200),
+and a greedy episode of its current policy at the end of each block (the noise-free evaluator of
+`learning/evaluate.py`), the same scoring. The budget is experience, not episodes: where a safety event ends most
+training episodes within a few steps (the sands: the torque event), 30 episodes are about 150 steps, fewer than the
+200 random steps before the first update, and no learner would learn anything.
 
 - `ours`: our DDPG (`learning/ddpg.py` through `learning.train`), the scenario's [learning.ddpg] settings;
 - `sb3_ddpg_matched`: stable-baselines3's DDPG with our settings (64-64 networks, actor 1e-4 and critic 1e-3,
@@ -11,16 +14,20 @@ one (the noise-free evaluator of `learning/evaluate.py`), the same scoring.
 - `cma_es`: no learning: CMA-ES (`cma`) over fixed actions, each candidate one training episode paid its return;
   the greedy episode runs the distribution's mean (`xfavorite`, in the action box).
 
-Each returns a `Run`: per episode the training episode's record (return, reward terms, termination, action
-spread) and the greedy evaluation after it.
+One ablation, run only when named (`ABLATIONS`): `ours_costs_at_events`, our DDPG paid the reward as it was before
+the learning-rigor issue (Table 6's speed and torque costs at Table 7's thresholds, so they act only on the step
+an episode ends; torque weight 1; no yaw in the orientation cost): the measured effect of costs that act.
+
+Each returns a `Run`: per block the training episodes that ended in it (how many, how they ended, their returns and
+reward terms summed) and the greedy evaluation at its end.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -28,9 +35,13 @@ import numpy as np
 from bench.learning_tasks import Task
 
 LEARNERS = ("ours", "sb3_ddpg_matched", "sb3_ddpg_default", "sb3_td3_matched", "sb3_sac", "cma_es")
-#: The training record's keys kept in a result file (the rest is in the training log where there is one).
-TRAINING_KEYS = ("return", "step_rewards", "steps", "termination", "forward_velocity_cm_per_s", "lateral_drift_cm",
-                 "heading_change_deg", "reward_terms", "mean_action", "action_spread")
+#: Variants of a learner that answer one question each; run only when named.
+ABLATIONS = ("ours_costs_at_events",)
+#: The reward before the learning-rigor issue (git be919e7^: scenarios/learn_*.toml), as scenario edits; the
+#: thresholds are the scenarios' Table 7 limits (learning.safety), so the costs are zero below them.
+REWARD_BEFORE = {"learning.reward.torque_cost": 1.0, "learning.reward.joint_speed_cost": 1.0,
+                 "learning.reward.cost_joint_speed_rad_per_s": 4.7625,
+                 "learning.reward.cost_joint_torque_nm": 1.15625, "learning.reward.yaw_in_orientation": False}
 
 
 @dataclass
@@ -40,29 +51,72 @@ class Run:
     learner: str
     task: str
     seed: int
-    episodes: list[dict] = field(default_factory=list)    #: {"episode", "training": {...}, "evaluation": {...}}
+    block_steps: int
+    blocks: list[dict] = field(default_factory=list)      #: {"block", "training": {...}, "evaluation": {...}}
     wall_s: float = 0.0
 
     def as_dict(self) -> dict[str, Any]:
-        return {"learner": self.learner, "task": self.task, "seed": self.seed, "wall_s": self.wall_s,
-                "episodes": self.episodes}
+        return {"learner": self.learner, "task": self.task, "seed": self.seed, "block_steps": self.block_steps,
+                "wall_s": self.wall_s, "blocks": self.blocks}
 
-
-def _record(episode: int, training: dict, evaluation: dict) -> dict:
-    return {"episode": episode, "training": {k: training[k] for k in TRAINING_KEYS if k in training},
-            "evaluation": evaluation}
+    def close_block(self, ended: list[dict], evaluation: dict) -> None:
+        """The next block: the training episodes that ended in it (episode records of learning/env.py) and the
+        greedy evaluation at its end."""
+        terms: dict[str, float] = {}
+        for record in ended:
+            for name, value in record.get("reward_terms", {}).items():
+                terms[name] = terms.get(name, 0.0) + float(value)
+        endings: dict[str, int] = {}
+        for record in ended:
+            how = record.get("termination") or "completed"
+            endings[how] = endings.get(how, 0) + 1
+        training = {"episodes_ended": len(ended), "endings": endings,
+                    "episode_steps": [int(r["steps"]) for r in ended],
+                    "returns": [float(r.get("step_rewards", r["return"])) for r in ended], "reward_terms": terms,
+                    "mean_actions": [r.get("mean_action", {}) for r in ended]}
+        self.blocks.append({"block": len(self.blocks) + 1, "training": training, "evaluation": evaluation})
 
 
 # ----------------------------------------------------------------------------- ours
 
-def run_ours(t: Task, seed: int, episodes: int, out_dir: Path) -> Run:
-    from learning.train import train
+def run_ours(t: Task, seed: int, blocks: int, reward_before: bool = False) -> Run:
+    """Our DDPG (learning/train.py's Trainer, one worker, the scenario's [learning.ddpg]) for `blocks` blocks of
+    steps; `reward_before`: paid the reward as it was before the learning-rigor issue (REWARD_BEFORE)."""
+    import functools
 
-    scenario = t.variant(seed, episodes)
+    import torch
+
+    from cosim.system import resolve
+    from learning.backends import LocalRollouts, make_env
+    from learning.config import parse_learning
+    from learning.evaluate import GreedyEvaluator
+    from learning.train import Trainer
+
+    if reward_before:
+        t = dataclasses.replace(t, changes={**t.changes, **REWARD_BEFORE})
+    scenario = t.variant(seed)
+    config = parse_learning(scenario)
+    steps = config.episode_steps            # a block: one whole episode's steps
+    run = Run("ours_costs_at_events" if reward_before else "ours", t.name, seed, steps)
+    torch.set_num_threads(1)
     started = time.perf_counter()
-    result = train(scenario, episodes=episodes, workers=1, out_dir=out_dir, force=True)
-    run = Run("ours", t.name, seed, wall_s=time.perf_counter() - started)
-    run.episodes = [_record(r["episode"], r, r["evaluation"]) for r in result.episodes]
+    rollouts = LocalRollouts([functools.partial(make_env, scenario, 0)])
+    evaluator = GreedyEvaluator(resolve(scenario), config)
+    try:
+        trainer = Trainer(rollouts, config.ddpg, scenario.seed, config.action_period_s)
+        seen = 0
+
+        def after_round(state: Any) -> None:  # noqa: ANN401 - a TrainState
+            nonlocal seen
+            if state.global_step % steps == 0:
+                run.close_block(state.episodes[seen:], evaluator(trainer.learner))
+                seen = len(state.episodes)
+
+        trainer.run_steps(blocks * steps, after_round)
+    finally:
+        rollouts.close()
+        evaluator.close()
+    run.wall_s = time.perf_counter() - started
     return run
 
 
@@ -133,7 +187,7 @@ def sb3_model(learner: str, env: Any, seed: int, ddpg: Any) -> Any:  # noqa: ANN
     raise ValueError(f"no stable-baselines3 learner {learner!r}")
 
 
-def run_sb3(learner: str, t: Task, seed: int, episodes: int) -> Run:
+def run_sb3(learner: str, t: Task, seed: int, blocks: int) -> Run:
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -143,28 +197,31 @@ def run_sb3(learner: str, t: Task, seed: int, episodes: int) -> Run:
     from learning.evaluate import GreedyEvaluator
 
     torch.set_num_threads(1)
-    scenario = t.variant(seed, episodes)
+    scenario = t.variant(seed)
     config = parse_learning(scenario)
+    steps = config.episode_steps            # a block: one whole episode's steps
     env = _keep_our_episode(HexapodEnv(resolve(scenario), config))
     evaluator = GreedyEvaluator(resolve(scenario), config)
     model = sb3_model(learner, env, seed, config.ddpg)
-    run = Run(learner, t.name, seed)
+    run = Run(learner, t.name, seed, steps)
+    ended: list[dict] = []
 
     class Greedy:
         def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
             return model.predict(obs, deterministic=True)[0]
 
-    class EveryEpisode(BaseCallback):
+    class EveryBlock(BaseCallback):
         def _on_step(self) -> bool:
             if self.locals["dones"][0]:
-                training = self.locals["infos"][0]["hexapod_episode"]
-                run.episodes.append(_record(len(run.episodes) + 1, training, evaluator(Greedy())))
-            return len(run.episodes) < episodes
+                ended.append(self.locals["infos"][0]["hexapod_episode"])
+            if self.num_timesteps % steps == 0:
+                run.close_block(ended, evaluator(Greedy()))
+                ended.clear()
+            return True
 
     started = time.perf_counter()
     try:
-        # the callback ends the run at the episode budget (episodes ended early by a safety event are shorter)
-        model.learn(total_timesteps=10**9, callback=EveryEpisode())
+        model.learn(total_timesteps=blocks * steps, callback=EveryBlock())
     finally:
         env.close()
         evaluator.close()
@@ -174,11 +231,11 @@ def run_sb3(learner: str, t: Task, seed: int, episodes: int) -> Run:
 
 # ----------------------------------------------------------------------------- CMA-ES over fixed actions
 
-def run_cma_es(t: Task, seed: int, episodes: int, sigma: float = 0.3) -> Run:
+def run_cma_es(t: Task, seed: int, blocks: int, sigma: float = 0.3) -> Run:
     """CMA-ES over the normalised action box from the zero action (the learners' start), sigma 0.3, its default
     population; each candidate is one training episode (the noisy env, the seed's resets) paid its return, as
-    the learners are paid; after each, the greedy episode of the current mean (evaluated once per mean: the
-    greedy episode is deterministic)."""
+    the learners are paid; at the end of each block, the greedy episode of the current mean (evaluated once per
+    mean: the greedy episode is deterministic). The episode that crosses a block's end counts in that block."""
     import cma
 
     from cosim.system import resolve
@@ -187,28 +244,37 @@ def run_cma_es(t: Task, seed: int, episodes: int, sigma: float = 0.3) -> Run:
     from learning.evaluate import FixedAction, GreedyEvaluator
     from learning.features import action_values
 
-    scenario = t.variant(seed, episodes)
+    scenario = t.variant(seed)
     config = parse_learning(scenario)
+    steps = config.episode_steps            # a block: one whole episode's steps
     env = HexapodEnv(resolve(scenario), config)
     evaluator = GreedyEvaluator(resolve(scenario), config)
     n = len(config.actions)
     strategy = cma.CMAEvolutionStrategy(np.zeros(n), sigma, {"bounds": [-1, 1], "seed": seed, "verbose": -9})
-    run = Run("cma_es", t.name, seed)
+    run = Run("cma_es", t.name, seed, steps)
     greedy: dict[tuple, dict] = {}
+    ended: list[dict] = []
+    done_steps = 0
     started = time.perf_counter()
     env.reset(seed=seed)
     try:
-        while len(run.episodes) < episodes:
+        while len(run.blocks) < blocks:
             candidates = strategy.ask()
             returns = []
-            for x in candidates[: episodes - len(run.episodes)]:
+            for x in candidates:
+                if len(run.blocks) == blocks:
+                    break
                 training = _episode(env, np.asarray(x, dtype=np.float32))
                 returns.append(training["return"])
-                favourite = np.asarray(strategy.result.xfavorite)      # the mean in the action box (cma's bounds
-                key = tuple(np.round(favourite, 12))                   # map its internal mean onto the box)
-                if key not in greedy:
-                    greedy[key] = evaluator(FixedAction(config, action_values(config, favourite)))
-                run.episodes.append(_record(len(run.episodes) + 1, training, greedy[key]))
+                ended.append(training)
+                done_steps += training["steps"]
+                while done_steps >= (len(run.blocks) + 1) * steps and len(run.blocks) < blocks:
+                    favourite = np.asarray(strategy.result.xfavorite)  # the mean in the action box (cma's bounds
+                    key = tuple(np.round(favourite, 12))               # map its internal mean onto the box)
+                    if key not in greedy:
+                        greedy[key] = evaluator(FixedAction(config, action_values(config, favourite)))
+                    run.close_block(ended, greedy[key])
+                    ended = []
             if len(returns) == len(candidates):
                 strategy.tell(candidates, [-r for r in returns])
     finally:
@@ -230,9 +296,11 @@ def _episode(env: Any, action: np.ndarray) -> dict:  # noqa: ANN401 - a HexapodE
             return {**info["episode"], "step_rewards": rewards}
 
 
-RUNNERS: dict[str, Callable[..., Run]] = {
-    "ours": lambda t, seed, episodes, out_dir: run_ours(t, seed, episodes, out_dir),
-    **{name: (lambda t, seed, episodes, out_dir, name=name: run_sb3(name, t, seed, episodes))
+#: learner -> run(task, seed, blocks)
+RUNNERS: dict[str, Callable[[Task, int, int], Run]] = {
+    "ours": lambda t, seed, blocks: run_ours(t, seed, blocks),
+    "ours_costs_at_events": lambda t, seed, blocks: run_ours(t, seed, blocks, reward_before=True),
+    **{name: (lambda t, seed, blocks, name=name: run_sb3(name, t, seed, blocks))
        for name in ("sb3_ddpg_matched", "sb3_ddpg_default", "sb3_td3_matched", "sb3_sac")},
-    "cma_es": lambda t, seed, episodes, out_dir: run_cma_es(t, seed, episodes),
+    "cma_es": lambda t, seed, blocks: run_cma_es(t, seed, blocks),
 }

@@ -3,7 +3,7 @@
 and the CPG default; the table over seeds with bootstrap intervals, the curves with their bands.
 
     python -m bench.learning_experiments [--tasks T ...] [--learners L ...] [--seeds N | --seed-list S ...]
-                                         [--episodes 30] [--jobs 2] [--summary-only]
+                                         [--blocks 30] [--jobs 2] [--summary-only]
 
 Each run (task, learner, seed) is one child process writing bench/results/learning/TASK/LEARNER/seedK.json; a run
 whose file exists is not run again, so the benchmark can be built up over several sessions and a killed one loses
@@ -25,11 +25,12 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench.learners import LEARNERS, RUNNERS
+from bench.learners import ABLATIONS, LEARNERS, RUNNERS
 from bench.learning_stats import MIN_STAY, censored_episodes, episodes_to, over_seeds, stays_from
 from bench.learning_tasks import RESULTS_DIR, ROOT, TASKS, task, task_actions
 
-EPISODES = 30
+#: The training budget: blocks of 200 steps (30 whole episodes' worth), a greedy episode after each.
+BLOCKS = 30
 SEEDS = (1, 2, 3, 4, 5)
 #: The level a learner must reach and keep, as a fraction of the task's reference optimum.
 LEVEL = 0.95
@@ -52,17 +53,15 @@ def _write_atomically(path: Path, text: str) -> None:
     os.replace(handle.name, path)
 
 
-def run_one(task_name: str, learner: str, seed: int, episodes: int) -> Path:
+def run_one(task_name: str, learner: str, seed: int, blocks: int) -> Path:
     """One run in this process; its result file."""
-    t = task(task_name)
-    with tempfile.TemporaryDirectory(prefix=f"learn-{task_name}-{learner}-") as scratch:
-        run = RUNNERS[learner](t, seed, episodes, Path(scratch) / "train")
+    run = RUNNERS[learner](task(task_name), seed, blocks)
     path = run_path(task_name, learner, seed)
-    _write_atomically(path, json.dumps({**run.as_dict(), "episodes_budget": episodes}, indent=1, default=float))
+    _write_atomically(path, json.dumps({**run.as_dict(), "blocks_budget": blocks}, indent=1, default=float))
     return path
 
 
-def run_all(jobs: list[tuple[str, str, int]], episodes: int, parallel: int) -> None:
+def run_all(jobs: list[tuple[str, str, int]], blocks: int, parallel: int) -> None:
     """Each job in a child process (`--run`), `parallel` at a time; a failed run is reported, the rest go on."""
     pending, running = list(jobs), []
     total, done = len(jobs), 0
@@ -70,7 +69,7 @@ def run_all(jobs: list[tuple[str, str, int]], episodes: int, parallel: int) -> N
         while pending and len(running) < parallel:
             job = pending.pop(0)
             command = [sys.executable, "-m", "bench.learning_experiments", "--run", *map(str, job),
-                       "--episodes", str(episodes)]
+                       "--blocks", str(blocks)]
             log = RUN_LOGS / f"{job[0]}-{job[1]}-seed{job[2]}.log"
             log.parent.mkdir(parents=True, exist_ok=True)
             with log.open("w") as output:             # the child holds its own copy of the descriptor
@@ -90,7 +89,7 @@ def run_all(jobs: list[tuple[str, str, int]], episodes: int, parallel: int) -> N
 
 # ----------------------------------------------------------------------------- the summary
 
-#: The final greedy score is the mean of this many last greedy episodes.
+#: The final greedy score is the mean of this many last greedy episodes (one per block).
 FINAL_EPISODES = 3
 
 
@@ -101,37 +100,38 @@ def final_score(curve: list[float]) -> float:
 def score_curve(run: dict) -> list[float]:
     from bench.learning_reference import score
 
-    return [score(e["evaluation"]) for e in run["episodes"]]
+    return [score(b["evaluation"]) for b in run["blocks"]]
 
 
 def learner_summary(runs: list[dict], reference_cm_per_s: float) -> dict:
     """One learner on one task over its seeds (every run with the same budget). `final`: the mean score of the
     last FINAL_EPISODES greedy episodes (one greedy episode is a single sample of a policy that may still move)."""
     level = LEVEL * reference_cm_per_s
-    budgets = {len(r["episodes"]) for r in runs}
+    budgets = {(len(r["blocks"]), r["block_steps"]) for r in runs}
     if len(budgets) != 1:
-        raise ValueError(f"{runs[0]['task']}/{runs[0]['learner']}: runs of {sorted(budgets)} episodes; a summary "
-                         "compares runs of one budget (remove the others or rerun them)")
-    budget = budgets.pop()
+        raise ValueError(f"{runs[0]['task']}/{runs[0]['learner']}: runs of {sorted(budgets)} (blocks, steps); a "
+                         "summary compares runs of one budget (remove the others or rerun them)")
+    budget, block_steps = budgets.pop()
     curves = [score_curve(r) for r in runs]
     reach = [episodes_to(c, level) for c in curves]
     stay = [stays_from(c, level) for c in curves]
-    finals = [r["episodes"][budget - 1]["evaluation"] for r in runs]
-    training = [e["training"] for r in runs for e in r["episodes"][:budget]]
-    torque_ends = sum(1 for e in training if e.get("termination") == "joint torque")
+    finals = [r["blocks"][budget - 1]["evaluation"] for r in runs]
+    training = [b["training"] for r in runs for b in r["blocks"]]
+    torque_ends = sum(b["endings"].get("joint torque", 0) for b in training)
     behaviour = {key: [float(f.get(key, float("nan"))) for f in finals]
                  for key in ("lateral_drift_cm", "heading_change_deg")}
     ranges = {spec.input: spec.high - spec.low for spec in task_actions(runs[0]["task"])}
     step_change = [max(v["step_change"] / ranges[name] for name, v in f["action_spread"].items())
                    if f.get("action_spread") else float("nan") for f in finals]
     return {
-        "seeds": [r["seed"] for r in runs], "episodes": budget,
+        "seeds": [r["seed"] for r in runs], "blocks": budget, "block_steps": block_steps,
         "final_cm_per_s": over_seeds([final_score(c) for c in curves]).as_dict(),
         "final_fraction_of_reference": over_seeds([final_score(c) / reference_cm_per_s for c in curves]).as_dict(),
-        "episodes_to_level": over_seeds([censored_episodes(e, budget) for e in reach]).as_dict(),
+        "blocks_to_level": over_seeds([censored_episodes(e, budget) for e in reach]).as_dict(),
         "stays_from_level": over_seeds([censored_episodes(e, budget) for e in stay]).as_dict(),
         "reached": sum(e is not None for e in reach), "stayed": sum(e is not None for e in stay),
-        "training_episodes_ending_on_torque": torque_ends, "training_episodes": len(training),
+        "training_episodes_ending_on_torque": torque_ends,
+        "training_episodes": sum(b["episodes_ended"] for b in training),
         "final_lateral_drift_cm": behaviour["lateral_drift_cm"],
         "final_heading_change_deg": behaviour["heading_change_deg"],
         "final_largest_step_change": step_change,
@@ -154,7 +154,7 @@ def summarise() -> dict:
         check_reward(reference, reward)
         best_return = best_return_at(reference, reward["torque_cost"])
         learners = {}
-        for learner in LEARNERS:
+        for learner in (*LEARNERS, *ABLATIONS):
             files = sorted((RESULTS_DIR / name / learner).glob("seed*.json"))
             if files:
                 runs = [json.loads(f.read_text()) for f in files]
@@ -189,10 +189,11 @@ def _behaviour(s: dict) -> str:
 def markdown_table(summary: dict) -> str:
     """The README's table: per task, the reference and the default, then each learner's medians over seeds with
     their bootstrap 95 % intervals."""
-    lines = [f"Medians over seeds with bootstrap 95 % intervals; final: the mean of the last {FINAL_EPISODES} greedy "
-             f"episodes; the level is {100 * summary['level']:.0f} % of the task's reference optimum; an episode count "
-             "of budget + 1 means never (`reached`/`stayed` count the seeds that did; a stay must last "
-             f"{MIN_STAY} episodes).", ""]
+    lines = ["Medians over seeds with bootstrap 95 % intervals. Training is counted in blocks of 200 steps (one whole "
+             "episode's worth; every learner gets the same steps, however its episodes end) with a greedy episode "
+             f"at the end of each; final: the mean of the last {FINAL_EPISODES} greedy episodes; the level is "
+             f"{100 * summary['level']:.0f} % of the task's reference optimum; a block count of budget + 1 means "
+             f"never (`reached`/`stayed` count the seeds that did; a stay must last {MIN_STAY} blocks).", ""]
     for name, t in summary["tasks"].items():
         if not t["learners"]:
             continue
@@ -202,15 +203,15 @@ def markdown_table(summary: dict) -> str:
                   f"{t['default_cm_per_s']:.2f} cm/s ({100 * t['default_fraction']:.0f} %); the fixed action of the "
                   f"highest return (what the reward favours) scores {t['best_return_cm_per_s']:.2f} "
                   f"({100 * t['best_return_cm_per_s'] / t['reference_cm_per_s']:.0f} %)", "",
-                  "| learner | seeds | final greedy (cm/s) | final / reference | episodes to the level (reached) "
+                  "| learner | seeds | final greedy (cm/s) | final / reference | blocks to the level (reached) "
                   "| stays from (stayed) | final greedy: drift cm, heading deg, step change / range "
-                  "| torque ends (training) |",
+                  "| training episodes ending on torque |",
                   "|---|---|---|---|---|---|---|---|"]
         for learner, s in t["learners"].items():
             lines.append(f"| {learner} | {len(s['seeds'])} | {_interval(s['final_cm_per_s'])} | "
                          f"{_interval(s['final_fraction_of_reference'])} | "
-                         f"{_interval(s['episodes_to_level'], 0, s['episodes'] + 1)} ({s['reached']}) | "
-                         f"{_interval(s['stays_from_level'], 0, s['episodes'] + 1)} ({s['stayed']}) | "
+                         f"{_interval(s['blocks_to_level'], 0, s['blocks'] + 1)} ({s['reached']}) | "
+                         f"{_interval(s['stays_from_level'], 0, s['blocks'] + 1)} ({s['stayed']}) | "
                          f"{_behaviour(s)} | "
                          f"{s['training_episodes_ending_on_torque']} of {s['training_episodes']} |")
         lines.append("")
@@ -229,13 +230,13 @@ def overview_table(summary: dict) -> str:
         lines.append(f"| {name} | {t['reference_cm_per_s']:.2f} | {t['default_cm_per_s']:.2f} "
                      f"({100 * t['default_fraction']:.0f} %) | {_interval(ours['final_cm_per_s'])} | "
                      f"{_interval(sb3['final_cm_per_s']) if sb3 else '-'} | "
-                     f"{_interval(ours['stays_from_level'], 0, ours['episodes'] + 1)} ({ours['stayed']} of "
+                     f"{_interval(ours['stays_from_level'], 0, ours['blocks'] + 1)} ({ours['stayed']} of "
                      f"{len(ours['seeds'])}) |")
     return "\n".join(lines)
 
 
 def plot_task(name: str, t: dict) -> Path:
-    """The greedy score per episode of each learner: median over seeds and the interquartile band."""
+    """The greedy score per block of each learner: median over seeds and the interquartile band."""
     import numpy as np
 
     from components.plotting import plt, save
@@ -243,15 +244,16 @@ def plot_task(name: str, t: dict) -> Path:
     figure, axis = plt.subplots(figsize=(10, 5))
     for learner, s in t["learners"].items():
         curves = np.array(s["curves"])
-        episodes = np.arange(1, curves.shape[1] + 1)
-        line, = axis.plot(episodes, np.median(curves, axis=0), "-", label=f"{learner} ({len(curves)} seeds)")
-        axis.fill_between(episodes, np.percentile(curves, 25, axis=0), np.percentile(curves, 75, axis=0),
+        blocks = np.arange(1, curves.shape[1] + 1)
+        line, = axis.plot(blocks, np.median(curves, axis=0), "-", label=f"{learner} ({len(curves)} seeds)")
+        axis.fill_between(blocks, np.percentile(curves, 25, axis=0), np.percentile(curves, 75, axis=0),
                           color=line.get_color(), alpha=0.15)
     axis.axhline(t["reference_cm_per_s"], color="k", ls=":", label=f"reference ({t['reference_cm_per_s']:.2f})")
     axis.axhline(LEVEL * t["reference_cm_per_s"], color="gray", ls=":", label=f"{100 * LEVEL:.0f} % of it")
     axis.axhline(t["default_cm_per_s"], color="tab:red", ls="--", lw=1,
                  label=f"CPG default ({t['default_cm_per_s']:.2f})")
-    axis.set(xlabel="episode", ylabel="greedy episode: settled velocity (cm/s; 0 if it ended early)", title=name)
+    axis.set(xlabel="training steps / 200 (block)", title=name,
+             ylabel="greedy episode: settled velocity (cm/s; 0 if it ended early)")
     axis.legend(fontsize=8)
     return save(figure, FIGURES_DIR / f"learning_{name}.png")
 
@@ -273,15 +275,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tasks", nargs="*", default=None, choices=list(TASKS),
                         help="default: every task with a reference")
-    parser.add_argument("--learners", nargs="*", default=list(LEARNERS), choices=LEARNERS)
+    parser.add_argument("--learners", nargs="*", default=list(LEARNERS), choices=(*LEARNERS, *ABLATIONS),
+                        help=f"default: {' '.join(LEARNERS)} (an ablation runs only when named)")
     parser.add_argument("--seeds", type=int, default=len(SEEDS), help="seeds 1..N")
-    parser.add_argument("--episodes", type=int, default=EPISODES)
+    parser.add_argument("--blocks", type=int, default=BLOCKS, help="training budget in blocks of 200 steps")
     parser.add_argument("--jobs", type=int, default=2, help="runs at a time (child processes)")
     parser.add_argument("--summary-only", action="store_true", help="no runs: the summary, figures and table")
     parser.add_argument("--run", nargs=3, metavar=("TASK", "LEARNER", "SEED"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.run:
-        run_one(args.run[0], args.run[1], int(args.run[2]), args.episodes)
+        run_one(args.run[0], args.run[1], int(args.run[2]), args.blocks)
         return
     if not args.summary_only:
         from bench.learning_reference import reference_path
@@ -293,13 +296,13 @@ def main() -> None:
                          f"{' '.join(missing)} first")
         wanted = [(n, learner, seed) for seed in range(1, args.seeds + 1) for n in names for learner in args.learners]
         other_budget = [job for job in wanted if run_path(*job).exists()
-                        and json.loads(run_path(*job).read_text())["episodes_budget"] != args.episodes]
+                        and json.loads(run_path(*job).read_text()).get("blocks_budget") != args.blocks]
         if other_budget:
-            parser.error(f"{len(other_budget)} result file(s) hold runs of another budget than --episodes "
-                         f"{args.episodes} (e.g. {run_path(*other_budget[0])}); remove them or pass their budget")
+            parser.error(f"{len(other_budget)} result file(s) hold runs of another budget than --blocks "
+                         f"{args.blocks} (e.g. {run_path(*other_budget[0])}); remove them or pass their budget")
         jobs = [job for job in wanted if not run_path(*job).exists()]
         print(f"{len(jobs)} runs to do ({args.jobs} at a time)", flush=True)
-        run_all(jobs, args.episodes, args.jobs)
+        run_all(jobs, args.blocks, args.jobs)
     summary = write_summary()
     print(markdown_table(summary))
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -90,6 +91,14 @@ class Trainer:
                 self._round(target_episodes, progress)
         self.state.wall_s = time.perf_counter() - self._started
         return stop.received is None
+
+    def run_steps(self, target_steps: int, after_round: Callable[[TrainState], None] | None = None) -> None:
+        """Step until `target_steps` environment steps are done (a budget of experience: episodes a safety event
+        ends early are shorter), calling `after_round` after each round; no Ctrl-C handling, no checkpoints."""
+        while self.state.global_step < target_steps:
+            self._round(sys.maxsize, None)
+            if after_round is not None:
+                after_round(self.state)
 
     def _round(self, target: int, progress: Callable | None) -> None:
         """One step of every worker; the learner's updates run while the workers simulate."""

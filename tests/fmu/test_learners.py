@@ -1,16 +1,15 @@
 """The learning benchmark's adapters on the hexapod (learning-rigor issue, item 6): every learner runs its budget of
-episodes with a greedy episode after each, on a task shrunk to a few steps; the matched stable-baselines3 learners
-train with our two learning rates; CMA-ES's greedy episode is its mean's fixed action; the result file holds what
-the summary reads."""
+steps with a greedy episode after each block, on a task shrunk to a few steps, however its episodes end; the
+matched stable-baselines3 learners train with our two learning rates; CMA-ES's greedy episode is its mean's fixed
+action; the result file holds what the summary reads."""
 
 from __future__ import annotations
 
 import json
 
-import numpy as np
 import pytest
 
-from bench.learners import LEARNERS, RUNNERS, sb3_model
+from bench.learners import ABLATIONS, LEARNERS, RUNNERS, sb3_model
 from bench.learning_tasks import Task
 
 TINY = {"learning.episode_steps": 3, "learning.ddpg.learning_starts": 3, "learning.ddpg.batch_size": 3,
@@ -18,19 +17,31 @@ TINY = {"learning.episode_steps": 3, "learning.ddpg.learning_starts": 3, "learni
 TINY_TASK = Task("tiny_flat", "learn_tripod_flat", 3.14, changes=TINY)
 
 
-@pytest.mark.parametrize("learner", LEARNERS)
-def test_every_learner_runs_its_budget_with_a_greedy_episode_after_each(learner, tmp_path, cpg_fmu_path,
-                                                                          robot_fmu_path):
-    run = RUNNERS[learner](TINY_TASK, 2, 2, tmp_path / "train")
-    assert [e["episode"] for e in run.episodes] == [1, 2]
-    for record in run.episodes:
-        training, evaluation = record["training"], record["evaluation"]
-        assert training["steps"] == 3 and set(training["reward_terms"]) >= {"progress", "torque", "orientation"}
-        given = training.get("step_rewards", training["return"])   # ours: the trainer's own sum of the rewards
-        assert sum(training["reward_terms"].values()) == pytest.approx(given, rel=1e-9, abs=1e-12)
+@pytest.mark.parametrize("learner", (*LEARNERS, *ABLATIONS))
+def test_every_learner_runs_its_budget_of_steps_with_a_greedy_episode_after_each_block(learner, cpg_fmu_path,
+                                                                                         robot_fmu_path):
+    run = RUNNERS[learner](TINY_TASK, 2, 2)
+    assert [b["block"] for b in run.blocks] == [1, 2] and run.block_steps == 3 and run.learner == learner
+    for block in run.blocks:
+        training, evaluation = block["training"], block["evaluation"]
+        assert training["episode_steps"] == [3] and training["endings"] == {"completed": 1}
+        assert set(training["reward_terms"]) >= {"progress", "torque", "orientation"}
+        assert sum(training["reward_terms"].values()) == pytest.approx(training["returns"][0], rel=1e-9, abs=1e-12)
         assert evaluation["steps"] == 3 and evaluation["completed"] is True
         assert set(evaluation["action_spread"]) == {"cpg.mu", "cpg.phi_hk"}
     json.dumps(run.as_dict(), default=float)         # what run_one writes
+
+
+@pytest.mark.parametrize("learner", ["ours", "sb3_ddpg_matched", "cma_es"])
+def test_the_budget_is_steps_however_the_episodes_end(learner, cpg_fmu_path, robot_fmu_path):
+    """With a torque limit every step exceeds, each training episode ends on its first step: a block of 3 steps
+    holds 3 of them, each counted with its ending (an episode budget would have given 2 steps of experience)."""
+    short = Task("tiny_flat_torque", "learn_tripod_flat", 3.14,
+                 changes={**TINY, "learning.safety.max_joint_torque_nm": 1e-6})
+    run = RUNNERS[learner](short, 2, 2)
+    assert [b["training"]["endings"] for b in run.blocks] == [{"joint torque": 3}] * 2
+    assert [b["training"]["episode_steps"] for b in run.blocks] == [[1, 1, 1]] * 2
+    assert all(b["evaluation"]["completed"] is False for b in run.blocks)
 
 
 def test_the_matched_sb3_learners_keep_our_two_learning_rates(cpg_fmu_path, robot_fmu_path):
@@ -54,14 +65,12 @@ def test_the_matched_sb3_learners_keep_our_two_learning_rates(cpg_fmu_path, robo
             env.close()
 
 
-def test_cma_es_greedy_episode_is_the_fixed_action_of_its_mean(tmp_path, cpg_fmu_path, robot_fmu_path):
+def test_cma_es_greedy_episode_is_the_fixed_action_of_its_mean(cpg_fmu_path, robot_fmu_path):
     """Its greedy evaluation runs the distribution's mean as a fixed action: no spread within the episode, and
     the first one (before any update) is the zero action, the scenario's start (mu 1.75, phi_hk 0)."""
-    run = RUNNERS["cma_es"](TINY_TASK, 3, 2, tmp_path)
-    first = run.episodes[0]["evaluation"]
+    run = RUNNERS["cma_es"](TINY_TASK, 3, 2)
+    first = run.blocks[0]["evaluation"]
     assert first["mean_action"]["cpg.mu"] == pytest.approx(1.75) and first["mean_action"]["cpg.phi_hk"] == 0.0
     assert all(s["sd"] == 0.0 and s["step_change"] == 0.0 for s in first["action_spread"].values())
-    spreads = [e["training"]["action_spread"]["cpg.mu"]["sd"] for e in run.episodes]
-    assert np.allclose(spreads, 0.0)                 # each candidate is one fixed action for its whole episode
-    candidates = [e["training"]["mean_action"]["cpg.mu"] for e in run.episodes]
+    candidates = [b["training"]["mean_actions"][0]["cpg.mu"] for b in run.blocks]
     assert candidates[0] != candidates[1]            # two candidates of the first generation

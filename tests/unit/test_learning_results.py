@@ -52,8 +52,12 @@ def test_every_seed_file_ran_its_budget():
         pytest.skip("no committed learning runs yet")
     for path in files:
         run = json.loads(path.read_text())
-        assert len(run["episodes"]) == run["episodes_budget"], path
-        assert [e["episode"] for e in run["episodes"]] == list(range(1, run["episodes_budget"] + 1)), path
+        assert len(run["blocks"]) == run["blocks_budget"], path
+        assert [b["block"] for b in run["blocks"]] == list(range(1, run["blocks_budget"] + 1)), path
+        ended = [n for b in run["blocks"] for n in b["training"]["episode_steps"]]
+        # the budget is steps: the ended episodes hold all of them but the episode in flight at the end (CMA-ES:
+        # the episode that crosses the last block's end counts whole)
+        assert abs(run["blocks_budget"] * run["block_steps"] - sum(ended)) < run["block_steps"], path
         assert (run["task"], run["learner"], f"seed{run['seed']}.json") == (path.parts[-3], path.parts[-2],
                                                                               path.name)
 

@@ -13,24 +13,26 @@ from bench.learning_reference import _values
 
 
 def _run(seed: int, scores: list[float], task: str = "flat_omega3.14", learner: str = "ours") -> dict:
-    episodes = [{"episode": k + 1, "training": {"termination": "joint torque" if k == 0 else ""},
-                 "evaluation": {"completed": True, "settled_velocity_cm_per_s": v, "lateral_drift_cm": -2.0 * seed,
+    blocks = [{"block": k + 1, "training": {"episodes_ended": 3 if k == 0 else 1,
+                                           "endings": {"joint torque": 2, "fall": 1} if k == 0 else {"completed": 1}},
+               "evaluation": {"completed": True, "settled_velocity_cm_per_s": v, "lateral_drift_cm": -2.0 * seed,
                                 "heading_change_deg": 3.0,
                                 "action_spread": {"cpg.mu": {"sd": 0.1, "step_change": 0.25},
                                                   "cpg.phi_hk": {"sd": 0.2, "step_change": math.pi / 2}}}}
-                for k, v in enumerate(scores)]
-    return {"task": task, "learner": learner, "seed": seed, "episodes": episodes, "episodes_budget": len(scores)}
+              for k, v in enumerate(scores)]
+    return {"task": task, "learner": learner, "seed": seed, "blocks": blocks, "blocks_budget": len(scores),
+            "block_steps": 200}
 
 
 def test_a_learner_row_follows_from_its_curves():
     runs = [_run(1, [1, 9, 9.6, 9.7, 9.8]), _run(2, [1, 2, 9.6, 9.6, 9.6]), _run(3, [9.6, 1, 1, 9.6, 9.6])]
     row = experiments.learner_summary(runs, reference_cm_per_s=10.0)
-    assert row["episodes"] == 5 and row["reached"] == 3 and row["stayed"] == 2      # seed 3 dips at 2, stays 2
-    assert row["episodes_to_level"]["median"] == 3                                  # 3, 3, 1
+    assert row["blocks"] == 5 and row["reached"] == 3 and row["stayed"] == 2      # seed 3 dips at 2, stays 2
+    assert row["blocks_to_level"]["median"] == 3                                    # 3, 3, 1
     assert row["stays_from_level"]["median"] == 3                                   # 3, 3, never (6)
     assert row["final_cm_per_s"]["median"] == pytest.approx(9.6)    # means of the last three: 9.7, 9.6, 6.73
     assert row["final_cm_per_s"]["median_low"] == pytest.approx((1 + 9.6 + 9.6) / 3)
-    assert row["training_episodes_ending_on_torque"] == 3 and row["training_episodes"] == 15
+    assert row["training_episodes_ending_on_torque"] == 6 and row["training_episodes"] == 21   # (3 + 4) x 3
     assert row["final_largest_step_change"] == [pytest.approx(0.25)] * 3             # pi/2 of 2 pi, 0.25 of 2.5
     assert row["final_lateral_drift_cm"] == [-2.0, -4.0, -6.0]
 
@@ -46,7 +48,7 @@ def test_a_learner_that_never_gets_there_reads_never():
 
 
 def test_runs_of_two_budgets_are_not_summarised_together():
-    with pytest.raises(ValueError, match="runs of \\[3, 4\\] episodes"):
+    with pytest.raises(ValueError, match="runs of \\[\\(3, 200\\), \\(4, 200\\)\\] \\(blocks, steps\\)"):
         experiments.learner_summary([_run(1, [1, 1, 1]), _run(2, [1, 1, 1, 1])], reference_cm_per_s=10.0)
 
 
@@ -73,3 +75,38 @@ def test_the_table_says_reached_and_stayed_apart_and_never_only_where_no_seed_go
     assert row["stays_from_level"]["median"] == 6
     line = next(r for r in experiments.markdown_table(_summary(row)).splitlines() if r.startswith("| ours |"))
     assert line.split("|")[6].strip() == "6 [3, 6] (1)"            # one seed stayed: an interval, not "never"
+
+
+def test_the_reward_before_ablation_trains_on_the_old_reward_and_only_that(monkeypatch):
+    """`ours_costs_at_events` is our DDPG on the same task with the reward as it was before the learning-rigor
+    issue: the speed and torque costs at each task's Table 7 limits (so zero below them), torque weight 1, no yaw;
+    everything else as `ours` gets it."""
+    import dataclasses
+
+    import learning.backends
+    from bench.learners import RUNNERS
+    from bench.learning_tasks import TASKS
+    from learning.config import parse_learning
+
+    given: dict[str, object] = {}
+
+    class GivenError(Exception):
+        pass
+
+    def rollouts(env_fns):                       # the first thing run_ours builds from the scenario
+        given["config"] = parse_learning(env_fns[0].args[0])
+        raise GivenError
+
+    monkeypatch.setattr(learning.backends, "LocalRollouts", rollouts)
+    for t in TASKS.values():
+        with pytest.raises(GivenError):
+            RUNNERS["ours"](t, 1, 2)
+        ours = given["config"]
+        with pytest.raises(GivenError):
+            RUNNERS["ours_costs_at_events"](t, 1, 2)
+        before = given["config"]
+        assert before.reward.cost_joint_torque_nm == before.safety.max_joint_torque_nm, t.name
+        assert before.reward.cost_joint_speed_rad_per_s == before.safety.max_joint_speed_rad_per_s, t.name
+        assert ours.reward.cost_joint_torque_nm < ours.safety.max_joint_torque_nm, t.name
+        assert (before.reward.torque_cost, before.reward.yaw_in_orientation) == (1.0, False)
+        assert dataclasses.replace(before, reward=ours.reward) == ours, t.name
