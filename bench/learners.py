@@ -18,6 +18,12 @@ One ablation, run only when named (`ABLATIONS`): `ours_costs_at_events`, our DDP
 the learning-rigor issue (Table 6's speed and torque costs at Table 7's thresholds, so they act only on the step
 an episode ends; torque weight 1; no yaw in the orientation cost): the measured effect of costs that act.
 
+What is not identical between them, measured by review: stable-baselines3 makes its first update after 201 steps,
+ours after 200 (one update fewer at each block's end); the seed's training resets are drawn from `seed` for SB3
+and CMA-ES and from `seed * 1000` for ours (learning/train.py, worker 0): the same distribution, other draws.
+Ours steps its env in a worker process while the learner updates (two busy processes per run, the others one),
+so wall times are not comparable across learners.
+
 Each returns a `Run`: per block the training episodes that ended in it (how many, how they ended, their returns and
 reward terms summed) and the greedy evaluation at its end.
 """

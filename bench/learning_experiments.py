@@ -2,7 +2,7 @@
 `bench/learning_tasks.py` over several seeds, against the task's reference optimum (`bench/learning_reference.py`)
 and the CPG default; the table over seeds with bootstrap intervals, the curves with their bands.
 
-    python -m bench.learning_experiments [--tasks T ...] [--learners L ...] [--seeds N | --seed-list S ...]
+    python -m bench.learning_experiments [--tasks T ...] [--learners L ...] [--seeds N]
                                          [--blocks 30] [--jobs 2] [--summary-only]
 
 Each run (task, learner, seed) is one child process writing bench/results/learning/TASK/LEARNER/seedK.json; a run
@@ -107,6 +107,11 @@ def learner_summary(runs: list[dict], reference_cm_per_s: float) -> dict:
     """One learner on one task over its seeds (every run with the same budget). `final`: the mean score of the
     last FINAL_EPISODES greedy episodes (one greedy episode is a single sample of a policy that may still move)."""
     level = LEVEL * reference_cm_per_s
+    old = [r for r in runs if "blocks" not in r]
+    if old:
+        raise ValueError(f"{old[0]['task']}/{old[0]['learner']}/seed{old[0]['seed']}.json is a run of the episode "
+                         "budget this benchmark no longer uses (a training budget of steps since 2026-12-17): "
+                         "remove it and rerun")
     budgets = {(len(r["blocks"]), r["block_steps"]) for r in runs}
     if len(budgets) != 1:
         raise ValueError(f"{runs[0]['task']}/{runs[0]['learner']}: runs of {sorted(budgets)} (blocks, steps); a "
@@ -140,6 +145,14 @@ def learner_summary(runs: list[dict], reference_cm_per_s: float) -> dict:
     }
 
 
+def require_one_budget(task_name: str, learners: dict[str, dict]) -> None:
+    """ValueError unless every learner of the task ran the same budget (a table compares them on one)."""
+    budgets = {(s["blocks"], s["block_steps"]) for s in learners.values()}
+    if len(budgets) > 1:
+        raise ValueError(f"{task_name}: its learners ran different budgets {sorted(budgets)} (blocks, steps); a "
+                         "table compares learners on one budget")
+
+
 def summarise() -> dict:
     """Every task with a reference and at least one run: its learners over their seeds."""
     from bench.learning_reference import best_return_at, check_reward, load_reference, reference_path, score
@@ -159,6 +172,7 @@ def summarise() -> dict:
             if files:
                 runs = [json.loads(f.read_text()) for f in files]
                 learners[learner] = learner_summary(runs, reference["reference_cm_per_s"])
+        require_one_budget(name, learners)
         summary["tasks"][name] = {"reference_cm_per_s": reference["reference_cm_per_s"],
                                   "reference_action": reference["best"]["action"],
                                   "default_cm_per_s": reference["default_cm_per_s"],
@@ -189,9 +203,11 @@ def _behaviour(s: dict) -> str:
 def markdown_table(summary: dict) -> str:
     """The README's table: per task, the reference and the default, then each learner's medians over seeds with
     their bootstrap 95 % intervals."""
-    lines = ["Medians over seeds with bootstrap 95 % intervals. Training is counted in blocks of 200 steps (one whole "
-             "episode's worth; every learner gets the same steps, however its episodes end) with a greedy episode "
-             f"at the end of each; final: the mean of the last {FINAL_EPISODES} greedy episodes; the level is "
+    block_steps = sorted({s["block_steps"] for t in summary["tasks"].values() for s in t["learners"].values()})
+    lines = ["Medians over seeds with bootstrap 95 % intervals. Training is counted in blocks of "
+             f"{' or '.join(map(str, block_steps))} steps (one whole episode's worth; every learner of a task gets "
+             "the same steps, however its episodes end) with a greedy episode at the end of each; final: the mean "
+             f"of the last {FINAL_EPISODES} greedy episodes; the level is "
              f"{100 * summary['level']:.0f} % of the task's reference optimum; a block count of budget + 1 means "
              f"never (`reached`/`stayed` count the seeds that did; a stay must last {MIN_STAY} blocks).", ""]
     for name, t in summary["tasks"].items():
@@ -303,7 +319,10 @@ def main() -> None:
         jobs = [job for job in wanted if not run_path(*job).exists()]
         print(f"{len(jobs)} runs to do ({args.jobs} at a time)", flush=True)
         run_all(jobs, args.blocks, args.jobs)
-    summary = write_summary()
+    try:
+        summary = write_summary()
+    except ValueError as error:                       # runs that cannot be summarised together: say which
+        parser.exit(2, f"{parser.prog}: {error}\n")
     print(markdown_table(summary))
 
 

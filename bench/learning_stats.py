@@ -2,7 +2,8 @@
 from which a curve stays there, and the median and interquartile mean (IQM) over seeds with a percentile-bootstrap
 95 % interval (the method of rliable, Agarwal et al. 2021, for one task).
 
-A curve here is one number per episode (the greedy evaluation's score after it), episode 1 first. A learner that
+A curve here is one number per point of evaluation, the first one first: in the benchmark a block of training steps
+(the greedy episode's score at its end), so "episode" below counts those points. A learner that
 never reaches (or never stays at) the level is censored: `censored_episodes` gives it the budget plus one, so it
 ranks behind every learner that got there and the interval still exists; the tables print how many seeds did.
 """

@@ -92,13 +92,17 @@ class Trainer:
         self.state.wall_s = time.perf_counter() - self._started
         return stop.received is None
 
-    def run_steps(self, target_steps: int, after_round: Callable[[TrainState], None] | None = None) -> None:
+    def run_steps(self, target_steps: int, after_round: Callable[[TrainState], None] | None = None) -> bool:
         """Step until `target_steps` environment steps are done (a budget of experience: episodes a safety event
-        ends early are shorter), calling `after_round` after each round; no Ctrl-C handling, no checkpoints."""
-        while self.state.global_step < target_steps:
-            self._round(sys.maxsize, None)
-            if after_round is not None:
-                after_round(self.state)
+        ends early are shorter), calling `after_round` after each round; False if Ctrl-C or SIGTERM stopped it
+        first (at the end of a round: the state is consistent). No checkpoints of its own."""
+        with StopRequests() as stop:
+            while self.state.global_step < target_steps and stop.received is None:
+                self._round(sys.maxsize, None)
+                if after_round is not None:
+                    after_round(self.state)
+        self.state.wall_s = time.perf_counter() - self._started
+        return stop.received is None
 
     def _round(self, target: int, progress: Callable | None) -> None:
         """One step of every worker; the learner's updates run while the workers simulate."""

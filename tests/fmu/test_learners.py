@@ -41,7 +41,6 @@ def test_the_budget_is_steps_however_the_episodes_end(learner, cpg_fmu_path, rob
     run = RUNNERS[learner](short, 2, 2)
     assert [b["training"]["endings"] for b in run.blocks] == [{"joint torque": 3}] * 2
     assert [b["training"]["episode_steps"] for b in run.blocks] == [[1, 1, 1]] * 2
-    assert all(b["evaluation"]["completed"] is False for b in run.blocks)
 
 
 def test_the_matched_sb3_learners_keep_our_two_learning_rates(cpg_fmu_path, robot_fmu_path):

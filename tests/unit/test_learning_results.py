@@ -54,10 +54,17 @@ def test_every_seed_file_ran_its_budget():
         run = json.loads(path.read_text())
         assert len(run["blocks"]) == run["blocks_budget"], path
         assert [b["block"] for b in run["blocks"]] == list(range(1, run["blocks_budget"] + 1)), path
-        ended = [n for b in run["blocks"] for n in b["training"]["episode_steps"]]
-        # the budget is steps: the ended episodes hold all of them but the episode in flight at the end (CMA-ES:
-        # the episode that crosses the last block's end counts whole)
-        assert abs(run["blocks_budget"] * run["block_steps"] - sum(ended)) < run["block_steps"], path
+        # the budget is steps, each block's greedy episode at its end: after block k the ended episodes hold all
+        # k blocks' steps but those of the episode in flight (one episode's at most); CMA-ES's episode that
+        # crosses a block's end counts whole in that block (one episode's at most beyond it)
+        steps, ended = run["block_steps"], 0
+        for k, block in enumerate(run["blocks"], start=1):
+            ended += sum(block["training"]["episode_steps"])
+            assert block["training"]["episodes_ended"] == len(block["training"]["episode_steps"]), path
+            if run["learner"] == "cma_es":
+                assert k * steps <= ended < k * steps + steps, (path, k)
+            else:
+                assert k * steps - steps < ended <= k * steps, (path, k)
         assert (run["task"], run["learner"], f"seed{run['seed']}.json") == (path.parts[-3], path.parts[-2],
                                                                               path.name)
 

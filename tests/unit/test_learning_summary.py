@@ -52,6 +52,20 @@ def test_runs_of_two_budgets_are_not_summarised_together():
         experiments.learner_summary([_run(1, [1, 1, 1]), _run(2, [1, 1, 1, 1])], reference_cm_per_s=10.0)
 
 
+def test_learners_of_two_budgets_are_not_put_in_one_table():
+    thirty = experiments.learner_summary([_run(1, [1] * 30)], reference_cm_per_s=10.0)
+    sixty = experiments.learner_summary([_run(1, [1] * 60, learner="cma_es")], reference_cm_per_s=10.0)
+    experiments.require_one_budget("t", {"ours": thirty, "sb3_sac": thirty})
+    with pytest.raises(ValueError, match="t: its learners ran different budgets \\[\\(30, 200\\), \\(60, 200\\)\\]"):
+        experiments.require_one_budget("t", {"ours": thirty, "cma_es": sixty})
+
+
+def test_an_episode_budget_file_is_named_not_a_key_error():
+    old = {"task": "flat_extended", "learner": "ours", "seed": 2, "episodes": [], "episodes_budget": 30}
+    with pytest.raises(ValueError, match="flat_extended/ours/seed2.json is a run of the episode budget"):
+        experiments.learner_summary([old], reference_cm_per_s=10.0)
+
+
 def test_the_search_wraps_the_phase_and_clips_the_amplitude():
     values = _values("flat_omega3.14", [1.2, 1.1])             # mu past its top, phi_hk 0.1 past +pi
     assert values["cpg.mu"] == 3.0
