@@ -73,8 +73,15 @@ def _supervisor() -> Component:
     return Component("supervisor", fmu.spec, verification.all_checks, channels=fmu.CHANNELS, plots=plots.plots)
 
 
+def _leg_mapping() -> Component:
+    from components.leg_mapping import fmu, verification
+
+    return Component("leg_mapping", fmu.spec, verification.all_checks, verify_with=("robot",), channels=fmu.CHANNELS)
+
+
 #: Name -> factory of its entry. `register` adds one (a user's component, a test's toy FMU).
-COMPONENTS: dict[str, Callable[[], Component]] = {"cpg": _cpg, "robot": _robot, "supervisor": _supervisor}
+COMPONENTS: dict[str, Callable[[], Component]] = {"cpg": _cpg, "robot": _robot, "supervisor": _supervisor,
+                                                  "leg_mapping": _leg_mapping}
 
 
 def register(name: str, factory: Callable[[], Component]) -> None:

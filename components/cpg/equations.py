@@ -20,12 +20,13 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from components.cpg.gaits import GAIT_BY_NAME
+from components.leg_geometry import JointMapping as JointMapping
 from components.legs import N_JOINTS, N_LEGS, RIGHT_LEGS
 
 N_OSCILLATORS = N_JOINTS
@@ -238,22 +239,6 @@ def joint_signals(z: ca.SX) -> ca.SX:
     return ca.vertcat(*signals)
 
 
-@dataclass(frozen=True)
-class JointMapping:
-    """q_ref = offset + gain * signal, per joint (rad; gains in rad per unit of signal).
-
-    Defaults: the standing pose of the robot component (hip 0, knee 0.3, ankle -1.8 rad); hip gain
-    0.4 rad per unit of body amplitude, signed so that a rising signal moves every foot forward
-    (right legs +, left legs -, hip yaw about +z); knee +0.2 (lift, eq. 4's pitch sign) and
-    ankle -0.2 (fold) rad per unit of limb amplitude.
-    """
-
-    offset_rad: tuple[float, ...] = field(default_factory=lambda: tuple(
-        v for _ in range(N_LEGS) for v in (0.0, 0.3, -1.8)))
-    gain_rad: tuple[float, ...] = field(default_factory=lambda: tuple(
-        v for leg in range(1, N_LEGS + 1) for v in ((0.4 if leg in RIGHT_LEGS else -0.4), 0.2, -0.2)))
-
-
 # ----------------------------------------------------------------------------- functions
 
 
@@ -281,6 +266,7 @@ def casadi_functions() -> dict[str, ca.Function]:
              hip_phase, adjacency, s["duty_target"], s["gait_time_constant"], s["k_body"], s["steer"]], [p_expr]),
         "cpg_step": ca.Function("cpg_step", [z, p, h], [rk4_step(z, p, h)]),
         "cpg_outputs": ca.Function("cpg_outputs", [z, offset, gain], [offset + gain * joint_signals(z)]),
+        "cpg_signals": ca.Function("cpg_signals", [z], [joint_signals(z)]),
         "cpg_pattern": ca.Function(
             "cpg_pattern", [hip_phase, s["phi_hk"], s["phi_ka"], s["mu_body"], s["mu"], s["duty_target"],
                             s["steer"]],

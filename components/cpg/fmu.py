@@ -90,6 +90,9 @@ def variables() -> tuple[Variable, ...]:
         Variable("y", "Float64", "output", "continuous", "oscillator states y_ij", shape=(N_JOINTS,)),
         Variable("q_ref", "Float64", "output", "continuous", "joint position references", unit="rad",
                  shape=(N_JOINTS,)),
+        Variable("signals", "Float64", "output", "continuous",
+                 "the shaped signals before the joint mapping (hip sweep, knee lift, ankle fold per leg): the "
+                 "leg_mapping component's input", shape=(N_JOINTS,)),
         Variable("duty_factor", "Float64", "output", "continuous",
                  "duty factor used by the output shaping (lags the gait's)"),
         Variable("hip_phase_error", "Float64", "output", "continuous",

@@ -227,6 +227,11 @@ fmi3Status model_update_outputs(Instance *inst) {
     v->limb_phase_error = limb_phase_error(v, s);
     v->in_transition = s->transition_elapsed >= 0.0;
     call(cpg_outputs, arg, res);
+    {
+        const double *signal_arg[1] = {s->z};
+        double *signal_res[1] = {v->signals};
+        call(cpg_signals, signal_arg, signal_res);
+    }
     for (o = 0; o < N_JOINTS_OUT; o++) {
         if (!isfinite(v->q_ref[o])) {
             shell_log(inst, fmi3Error, "logStatusError", "computing the outputs: q_ref[%d] is not finite at t = %g s",

@@ -142,13 +142,26 @@ def cached_token(fmu_path: Path) -> str | None:
 
 def build_fmu(spec: ModelSpec, force: bool = False, out_dir: Path | None = None,
               progress: Callable[[str], None] | None = None) -> BuildResult:
-    """Build `<out_dir>/<identifier>.fmu` unless an FMU with the same token is already there."""
+    """Build `<out_dir>/<identifier>.fmu` unless an FMU with the same token is already there. Processes that
+    build the same FMU at once (parallel runs whose sources changed) take turns: the first builds, the others
+    find its FMU."""
+    from filelock import FileLock
+
     out_dir = out_dir or fmu_directory()
     fmu_path = out_dir / f"{spec.identifier}.fmu"
     generated, files = _inputs(spec)
     token = build_token(spec, generated, files)
     if not force and cached_token(fmu_path) == token:
         return BuildResult(fmu_path, token, rebuilt=False)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with FileLock(out_dir / f".{spec.identifier}.fmu.lock"):
+        if not force and cached_token(fmu_path) == token:          # another process built it meanwhile
+            return BuildResult(fmu_path, token, rebuilt=False)
+        return _build(spec, generated, token, fmu_path, progress)
+
+
+def _build(spec: ModelSpec, generated: Mapping[str, str], token: str, fmu_path: Path,
+           progress: Callable[[str], None] | None) -> BuildResult:
     if progress:
         progress(f"building {fmu_path.name}")
     variables = spec.numbered_variables()
@@ -162,22 +175,24 @@ def build_fmu(spec: ModelSpec, force: bool = False, out_dir: Path | None = None,
         description = model_description_xml(spec.identifier, spec.description, token, variables,
                                             spec.experiment, spec.fixed_internal_step_s)
         source_names = [p.name for p in _source_files(spec, work)]
-        out_dir.mkdir(parents=True, exist_ok=True)
-        partial = fmu_path.with_suffix(".fmu.partial")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
-            archive.writestr("modelDescription.xml", description)
-            archive.write(library, f"binaries/{PLATFORM}/{spec.identifier}.so")
-            for shared in spec.bundled_libraries:
-                archive.write(shared, f"binaries/{PLATFORM}/{shared.name}")
-            for name, path in spec.resources.items():
-                archive.write(path, f"resources/{name}")
-            for name in sorted(generated):
-                archive.write(work / name, f"sources/{name}")
-            for source in (SHELL_DIR / "fmi3_shell.c", SHELL_DIR / "fmi3_shell.h", *spec.sources):
-                archive.write(source, f"sources/{source.name}")
-            archive.write(work / "model_variables.h", "sources/model_variables.h")
-            archive.writestr("sources/buildDescription.xml", build_description_xml(spec, source_names))
-        os.replace(partial, fmu_path)
+        partial = fmu_path.with_suffix(f".fmu.{os.getpid()}.partial")
+        try:
+            with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+                archive.writestr("modelDescription.xml", description)
+                archive.write(library, f"binaries/{PLATFORM}/{spec.identifier}.so")
+                for shared in spec.bundled_libraries:
+                    archive.write(shared, f"binaries/{PLATFORM}/{shared.name}")
+                for name, path in spec.resources.items():
+                    archive.write(path, f"resources/{name}")
+                for name in sorted(generated):
+                    archive.write(work / name, f"sources/{name}")
+                for source in (SHELL_DIR / "fmi3_shell.c", SHELL_DIR / "fmi3_shell.h", *spec.sources):
+                    archive.write(source, f"sources/{source.name}")
+                archive.write(work / "model_variables.h", "sources/model_variables.h")
+                archive.writestr("sources/buildDescription.xml", build_description_xml(spec, source_names))
+            os.replace(partial, fmu_path)
+        finally:
+            partial.unlink(missing_ok=True)      # a failed packaging leaves nothing behind
     return BuildResult(fmu_path, token, rebuilt=True)
 
 

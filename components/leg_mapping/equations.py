@@ -22,11 +22,16 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from components.cpg.equations import JointMapping
+from components.leg_geometry import (
+    JOINT_LIMIT_RAD,
+    LINK_LENGTHS_M,
+    STANDING_JOINT_ANGLES_RAD,
+    JointMapping,
+    foot_position_eq4,
+    hip_position_m,
+    hip_yaw_outward_rad,
+)
 from components.legs import JOINT_NAMES, LEG_NUMBERS, N_JOINTS, N_LEGS
-from components.robot.kinematics import foot_position_eq4
-from components.robot.parameters import LINK_LENGTHS_M, STANDING_JOINT_ANGLES_RAD, hip_position_m, hip_yaw_outward_rad
-from components.robot.urdf import JOINT_LIMIT_RAD
 
 
 def standing_foot_m(leg: int) -> np.ndarray:
@@ -96,16 +101,39 @@ def cartesian_references(signals: ca.SX, half_stroke_m: ca.SX | float,
     return ca.vertcat(*angles), ca.vertcat(*margins)
 
 
+def foot_positions(q: ca.SX, lengths_m: tuple[float, float, float] = LINK_LENGTHS_M) -> ca.SX:
+    """Eq. (4) for every leg: the feet (18,) = (x, y, z) per leg where joint angles q (18,) put them."""
+    l1, l2, l3 = lengths_m
+    feet = []
+    for leg in LEG_NUMBERS:
+        (hx, hy), phi = hip_position_m(leg), hip_yaw_outward_rad(leg)
+        t1, t2, t3 = q[3 * (leg - 1)], q[3 * (leg - 1) + 1], q[3 * (leg - 1) + 2]
+        reach = l1 + l2 * ca.cos(t2) + l3 * ca.cos(t2 + t3)
+        feet += [hx + ca.cos(phi + t1) * reach, hy + ca.sin(phi + t1) * reach, l2 * ca.sin(t2) + l3 * ca.sin(t2 + t3)]
+    return ca.vertcat(*feet)
+
+
+def reach_margins(targets: ca.SX) -> ca.SX:
+    """Each leg's reach margin (6,) for foot targets (18,) (`inverse_kinematics`)."""
+    return ca.vertcat(*(inverse_kinematics(hip_position_m(leg), hip_yaw_outward_rad(leg),
+                                           targets[3 * (leg - 1):3 * leg])[1] for leg in LEG_NUMBERS))
+
+
 @functools.cache
 def casadi_functions() -> dict[str, ca.Function]:
-    """The functions the FMU's C code is generated from (and the Python reference evaluates): the Cartesian
-    mapping (joint references and reach margins) and the paper's joint mapping (offset + gain * signal)."""
+    """The functions the FMU's C code is generated from (and the Python reference evaluates), each giving the
+    joint references (18,), the foot targets (18,) and their reach margins (6,): the Cartesian mapping (targets
+    first, then the inverse) and the paper's joint mapping (offset + gain * signal, then eq. 4 for the feet)."""
     signals = ca.SX.sym("signals", N_JOINTS)
     half_stroke, lift = ca.SX.sym("half_stroke"), ca.SX.sym("lift")
     offset, gain = ca.SX.sym("offset", N_JOINTS), ca.SX.sym("gain", N_JOINTS)
     q_cartesian, margins = cartesian_references(signals, half_stroke, lift)
-    return {"legs_cartesian": ca.Function("legs_cartesian", [signals, half_stroke, lift], [q_cartesian, margins]),
-            "legs_joint": ca.Function("legs_joint", [signals, offset, gain], [offset + gain * signals])}
+    targets = cartesian_targets(signals, half_stroke, lift)
+    q_joint = offset + gain * signals
+    feet = foot_positions(q_joint)
+    return {"legs_cartesian": ca.Function("legs_cartesian", [signals, half_stroke, lift],
+                                          [q_cartesian, targets, margins]),
+            "legs_joint": ca.Function("legs_joint", [signals, offset, gain], [q_joint, feet, reach_margins(feet)])}
 
 
 class OutOfReachError(ValueError):
@@ -116,8 +144,8 @@ def numeric_cartesian(signals: np.ndarray, stroke: CartesianStroke | None = None
     """Joint references (18,) of the Cartesian mapping for signals (18,); OutOfReachError if a target is out of
     reach or needs a joint beyond the servo's range."""
     stroke = stroke or CartesianStroke.like_joint_mapping()
-    q, margins = casadi_functions()["legs_cartesian"](np.asarray(signals, dtype=float), stroke.half_stroke_m,
-                                                       stroke.lift_m)
+    q, _, margins = casadi_functions()["legs_cartesian"](np.asarray(signals, dtype=float), stroke.half_stroke_m,
+                                                          stroke.lift_m)
     q, margins = np.array(q, dtype=float).reshape(N_JOINTS), np.array(margins, dtype=float).reshape(N_LEGS)
     if (margins < 0).any():
         leg = int(np.argmin(margins)) + 1

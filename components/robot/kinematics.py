@@ -8,18 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from components.robot.parameters import LINK_LENGTHS_M
-
-
-def foot_position_eq4(hip_xy_m: tuple[float, float], phi_rad: float, theta: np.ndarray,
-                      lengths_m: tuple[float, float, float] = LINK_LENGTHS_M) -> np.ndarray:
-    """Eq. (4): foot position in the body frame, shape (3,)."""
-    l1, l2, l3 = lengths_m
-    t1, t2, t3 = theta
-    reach = l1 + l2 * np.cos(t2) + l3 * np.cos(t2 + t3)
-    return np.array([hip_xy_m[0] + np.cos(phi_rad + t1) * reach,
-                     hip_xy_m[1] + np.sin(phi_rad + t1) * reach,
-                     l2 * np.sin(t2) + l3 * np.sin(t2 + t3)])
+from components.leg_geometry import LINK_LENGTHS_M
+from components.leg_geometry import foot_position_eq4 as foot_position_eq4
 
 
 def jacobian_eq6_corrected(phi_rad: float, theta: np.ndarray,

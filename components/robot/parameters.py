@@ -11,16 +11,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from components.leg_geometry import LINK_LENGTHS_M as LINK_LENGTHS_M
+from components.leg_geometry import STANDING_JOINT_ANGLES_RAD as STANDING_JOINT_ANGLES_RAD
+from components.leg_geometry import TABLE2_DX_MM as TABLE2_DX_MM
+from components.leg_geometry import TABLE2_DY_MM as TABLE2_DY_MM
+from components.leg_geometry import TABLE2_PHI_DEG as TABLE2_PHI_DEG
+from components.leg_geometry import hip_position_m as hip_position_m
+from components.leg_geometry import hip_yaw_outward_rad as hip_yaw_outward_rad
 from components.legs import LEG_NUMBERS
-
-#: Table 2 as printed (paper frame): d_x, d_y in mm and phi_i in deg, legs 1..6.
-TABLE2_DX_MM: tuple[float, ...] = (33.5, 67.0, 33.5, -33.5, -67.0, -33.5)
-TABLE2_DY_MM: tuple[float, ...] = (58.0, 0.0, -58.0, -58.0, 0.0, 58.0)
-TABLE2_PHI_DEG: tuple[float, ...] = (-60.0, 0.0, 60.0, 120.0, 180.0, -120.0)
 
 TOTAL_MASS_KG = 1.995                       # Table 1
 BODY_SIZE_M = (0.24, 0.185, 0.045)          # Table 1: length, width, height
-LINK_LENGTHS_M = (0.045, 0.075, 0.135)      # Table 1: links i1, i2, i3
 LINK_MASSES_KG = (0.0186, 0.128, 0.0563)    # Table 1: links i1, i2, i3
 
 
@@ -49,17 +50,6 @@ LINK_SHAPES: tuple[LinkShape, ...] = (
 BODY_MASS_KG = TOTAL_MASS_KG - len(LEG_NUMBERS) * sum(LINK_MASSES_KG)
 
 
-def hip_position_m(leg: int) -> tuple[float, float]:
-    """Hip of leg 1..6 in our body frame: x = y_T2, y = -x_T2 (m)."""
-    return TABLE2_DY_MM[leg - 1] / 1000.0, -TABLE2_DX_MM[leg - 1] / 1000.0
-
-
-def hip_yaw_outward_rad(leg: int) -> float:
-    """Yaw of the hip frame so that its x axis points away from the body centre (our frame)."""
-    x, y = hip_position_m(leg)
-    return math.atan2(y, x)
-
-
 def table2_phi_literal_rad(leg: int) -> float:
     """Table 2's phi_i taken literally, turned into our frame (a -90 deg frame rotation)."""
     return math.radians(TABLE2_PHI_DEG[leg - 1]) - math.pi / 2
@@ -81,7 +71,3 @@ def body_corner_positions_m() -> tuple[tuple[float, float, float], ...]:
     return ((half_l, -half_w, -half_h), (half_l, half_w, -half_h), (-half_l, half_w, -half_h),
             (-half_l, -half_w, -half_h))
 
-#: Standing joint angles per leg (hip, knee, ankle) in rad: the knee 0.3 rad up, the ankle folded
-#: 1.8 rad down, so the tibia stands almost vertically under the knee (foot 0.1125 m below the hip).
-#: The CPG's output offsets are the same angles (a test checks this).
-STANDING_JOINT_ANGLES_RAD: tuple[float, float, float] = (0.0, 0.3, -1.8)

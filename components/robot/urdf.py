@@ -12,6 +12,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from components.leg_geometry import JOINT_LIMIT_RAD as JOINT_LIMIT_RAD
 from components.legs import JOINT_KINDS, LEG_NUMBERS
 from components.robot.parameters import (
     BODY_CORNER_NAMES,
@@ -25,9 +26,6 @@ from components.robot.parameters import (
 )
 
 LINK_NAMES = ("coxa", "femur", "tibia")
-#: Joint range +-150 deg (AX-12A, Robotis e-manual); effort/velocity in the URDF are the datasheet
-#: values at 12 V (1.5 N.m stall, 59 rpm); the servo model of the robot FMU scales them to 7.4 V.
-JOINT_LIMIT_RAD = 2.618
 URDF_PATH = Path(__file__).parent / "hexapod.urdf"
 
 

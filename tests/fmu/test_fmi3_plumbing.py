@@ -31,3 +31,24 @@ def test_build_cache_rebuilds_only_on_change(tmp_path: Path):
     (source_dir / "model.c").write_text((source_dir / "model.c").read_text() + "\n/* edit */\n")
     again = build_fmu(spec, out_dir=tmp_path)
     assert again.rebuilt and again.token != first.token
+
+
+def _build_supervisor(out_dir: str) -> tuple[bool, str]:
+    from components.supervisor import fmu as supervisor_fmu
+
+    result = build_fmu(supervisor_fmu.spec(), out_dir=Path(out_dir))
+    return result.rebuilt, result.token
+
+
+def test_processes_building_one_fmu_at_once_take_turns(tmp_path: Path):
+    """Parallel runs whose sources changed each build on demand: one compiles, the others wait for it and find its
+    FMU (before, they wrote one .partial file at once); no partial file is left behind."""
+    import multiprocessing
+    import zipfile
+
+    with multiprocessing.get_context("spawn").Pool(3) as pool:
+        results = pool.map(_build_supervisor, [str(tmp_path)] * 3)
+    assert sorted(rebuilt for rebuilt, _ in results) == [False, False, True]
+    assert len({token for _, token in results}) == 1
+    assert zipfile.ZipFile(tmp_path / "supervisor.fmu").testzip() is None
+    assert not list(tmp_path.glob("*.partial"))

@@ -20,7 +20,7 @@ def test_cosim_names_no_component():
     assert offenders == []
 
 
-@pytest.mark.parametrize("name", ["cpg", "robot", "supervisor"])
+@pytest.mark.parametrize("name", ["cpg", "robot", "supervisor", "leg_mapping"])
 def test_component_readme_variable_table_is_current(name: str):
     from components.fmi3.model_description import variable_table_markdown
 
@@ -90,7 +90,7 @@ def test_no_component_imports_another():
 
     crossing = sorted(f"{m} -> {t}" for m, targets in graph.items() for t in targets
                       if component(m) and component(t) and component(m) != component(t))
-    assert folders >= {"cpg", "robot", "supervisor"} and crossing == []
+    assert folders >= {"cpg", "robot", "supervisor", "leg_mapping"} and crossing == []
 
 
 def test_the_import_graph_has_no_cycle():
