@@ -96,33 +96,47 @@ def run_reference(path: Path) -> dict[str, object]:
             "toolchain": toolchain(system), **summary(system, result)}
 
 
-def gait_terrain_scenario(gait_index: int, terrain: str, stop_s: float) -> Scenario:
+#: The leg mappings of the gait-by-terrain table: the paper's joint mapping (the shipped scenarios'), and the
+#: Cartesian one through the leg_mapping FMU (components/leg_mapping/README.md).
+MAPPINGS = ("joint", "cartesian")
+CARTESIAN_EDITS = {"components.legs.fmu": "leg_mapping", "components.legs.parameters.mapping": 1,
+                   "connections": [{"from": "cpg.signals", "to": "legs.signals"},
+                                   {"from": "legs.q_ref", "to": "robot.q_ref"}]}
+
+
+def gait_terrain_scenario(gait_index: int, terrain: str, stop_s: float, mapping: str = "joint") -> Scenario:
     """The tripod_flat scenario with another gait (set before initialization: it starts on its pattern) and
-    terrain preset."""
+    terrain preset; `mapping` "cartesian" puts the leg_mapping FMU between the CPG and the robot."""
     gait = GAITS[gait_index]
-    return scenario_variant(load_scenario(GAIT_TERRAIN_BASE),
-                            {"components.cpg.inputs.gait": gait_index, "components.robot.terrain": terrain,
-                             "experiment.stop": stop_s, "logging.enabled": False},
-                            name=f"{gait.name}_{terrain}")
+    edits: dict[str, object] = {"components.cpg.inputs.gait": gait_index, "components.robot.terrain": terrain,
+                                "experiment.stop": stop_s, "logging.enabled": False}
+    if mapping == "cartesian":
+        edits.update(CARTESIAN_EDITS)
+    return scenario_variant(load_scenario(GAIT_TERRAIN_BASE), edits,
+                            name=f"{gait.name}_{terrain}" + ("" if mapping == "joint" else f"_{mapping}"))
 
 
 def gait_terrain(stop_s: float = 20.0) -> dict[str, object]:
-    """Terrain -> gait -> the whole run's mean forward velocity (as `hexapod run` prints it), the mean over
-    SETTLE_S to the end, falls and drift; with the toolchain."""
-    table: dict[str, dict[str, dict[str, float]]] = {}
+    """Mapping -> terrain -> gait -> the whole run's mean forward velocity (as `hexapod run` prints it), the mean
+    over SETTLE_S to the end, falls, drift and the stance feet's slip; with the toolchain."""
+    tables: dict[str, dict[str, dict[str, dict[str, float]]]] = {}
     chain: dict[str, object] = {}
-    for terrain in PRESETS:
-        for gait in GAITS:
-            system = resolve(gait_terrain_scenario(gait.index, terrain, stop_s))
-            chain = chain or toolchain(system)
-            settle = run_scenario(system, SETTLE_S, log=False).main_metrics
-            whole = run_scenario(system, stop_s, log=False).main_metrics
-            table.setdefault(terrain, {})[gait.name] = {
-                "whole_cm_per_s": whole.forward_velocity_cm_per_s,
-                "settled_cm_per_s": (whole.distance_m - settle.distance_m) / (stop_s - SETTLE_S) * 100,
-                "fell": whole.fell, "lateral_drift_cm": whole.lateral_drift_m * 100}
-    return {"source": "python -m bench.reference_results (tripod_flat.toml with each gait and terrain preset)",
-            "stop_s": stop_s, "settle_s": SETTLE_S, "toolchain": chain, "speeds": table}
+    for mapping in MAPPINGS:
+        table = tables.setdefault(mapping, {})
+        for terrain in PRESETS:
+            for gait in GAITS:
+                system = resolve(gait_terrain_scenario(gait.index, terrain, stop_s, mapping))
+                chain = chain or toolchain(system)
+                settle = run_scenario(system, SETTLE_S, log=False).main_metrics
+                whole = run_scenario(system, stop_s, log=False).main_metrics
+                table.setdefault(terrain, {})[gait.name] = {
+                    "whole_cm_per_s": whole.forward_velocity_cm_per_s,
+                    "settled_cm_per_s": (whole.distance_m - settle.distance_m) / (stop_s - SETTLE_S) * 100,
+                    "fell": whole.fell, "lateral_drift_cm": whole.lateral_drift_m * 100,
+                    "stance_slip_mm_per_s": whole.foot_slip_mm_per_s}
+    return {"source": "python -m bench.reference_results (tripod_flat.toml with each gait and terrain preset, "
+                      "each leg mapping)",
+            "stop_s": stop_s, "settle_s": SETTLE_S, "toolchain": chain, "speeds": tables}
 
 
 # ---------------------------------------------------------------------------- tables
@@ -150,15 +164,23 @@ def scenario_table(references: dict[str, dict]) -> str:
 
 
 def gait_terrain_table(reference: dict) -> str:
-    """components/robot/README.md's table: every gait on every terrain, whole run (and from SETTLE_S)."""
+    """components/robot/README.md's table: every gait on every terrain with each leg mapping, whole run (and from
+    SETTLE_S), and the stance slip."""
     gaits = [g.name for g in GAITS]
-    lines = ["| terrain | " + " | ".join(gaits) + " | Table 8 (simulated max, after DDPG) |",
-             "|---|" + "---|" * (len(gaits) + 1)]
-    for terrain, row in reference["speeds"].items():
-        cells = [f"{row[g]['whole_cm_per_s']:.2f} ({row[g]['settled_cm_per_s']:.2f})" + (" fell" if row[g]["fell"]
-                                                                                         else "") for g in gaits]
-        lines.append(f"| {TERRAIN_LABELS.get(terrain, terrain)} | " + " | ".join(cells)
-                     + f" | {TABLE_8.get(terrain, '-')} |")
+    mappings = list(reference["speeds"])
+    lines = ["| terrain | " + " | ".join(f"{g} ({', '.join(mappings)})" for g in gaits)
+             + " | stance slip, tripod (mm/s) | Table 8 (simulated max, after DDPG) |",
+             "|---|" + "---|" * (len(gaits) + 2)]
+
+    def cell(row: dict) -> str:
+        return f"{row['whole_cm_per_s']:.2f} ({row['settled_cm_per_s']:.2f})" + (" fell" if row["fell"] else "")
+
+    for terrain in reference["speeds"][mappings[0]]:
+        rows = [reference["speeds"][m][terrain] for m in mappings]
+        cells = [" / ".join(cell(r[g]) for r in rows) for g in gaits]
+        slip = " / ".join(f"{r['tripod']['stance_slip_mm_per_s']:.1f}" for r in rows)
+        lines.append(f"| {TERRAIN_LABELS.get(terrain, terrain)} | " + " | ".join(cells) + f" | {slip} | "
+                     f"{TABLE_8.get(terrain, '-')} |")
     return "\n".join(lines)
 
 
