@@ -53,6 +53,15 @@ def test_verify_cpg_passes_and_writes_json(tmp_path: Path, cpg_fmu_path):
         assert topic in names
 
 
+def test_verify_leg_mapping_as_a_user_types_it(tmp_path: Path, robot_fmu_path):
+    """Its checks read the robot FMU's URDF: the command builds both and hands the robot's over."""
+    out = tmp_path / "verify.json"
+    result = hexapod("verify", "leg_mapping", "--json", str(out))
+    assert result.returncode == 0, result.stdout + result.stderr
+    checks = json.loads(out.read_text())["components"]["leg_mapping"]["checks"]
+    assert len(checks) == 6 and all(c["passed"] for c in checks)
+
+
 def test_verify_robot_passes_and_writes_json(tmp_path: Path, cpg_fmu_path, robot_fmu_path):
     out = tmp_path / "verify.json"
     result = hexapod("verify", "robot", "--json", str(out))
