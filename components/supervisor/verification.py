@@ -56,6 +56,78 @@ def fmu_run(fmu_path: Path, inputs: np.ndarray, start: dict | None = None) -> np
     return np.array(rows, dtype=float)
 
 
+def branch_inputs(seed: int = 11) -> np.ndarray:
+    """(n, 4) inputs that take every branch of the criterion (stroke-and-gaits issue, item 5), in order: level
+    walking; a ramp up (pitch -9 deg) on which the robot stalls; level; a ramp down (+9 deg); level; a stall on
+    a 3.5 deg incline (between the thresholds: EASY, and the stall rule gated off there); a stall on level ground
+    long enough for SLOW and its retry; and through all of it a yaw that turns past +-180 deg twice and then
+    holds 1 rad off the target for 40 s (the integral against its anti-windup clamp) before swinging to -1 rad."""
+    rng = np.random.default_rng(seed)
+    segments = [  # (seconds, velocity m/s, pitch deg)
+        (10, 0.08, -1.0), (25, 0.03, -9.0), (12, 0.003, -9.0), (15, 0.08, -1.0), (20, 0.06, 9.0), (15, 0.08, 0.5),
+        (20, 0.004, -3.5), (45, 0.005, 0.0), (20, 0.08, -0.5)]
+    velocity = np.concatenate([np.full(int(t / DT_S), v) for t, v, _ in segments])
+    pitch = np.concatenate([np.full(int(t / DT_S), math.radians(d)) for t, _, d in segments])
+    t = np.arange(velocity.size) * DT_S
+    yaw = np.where(t < 60, 0.12 * t, np.where(t < 140, 1.0, -1.0))          # 7.2 rad by 60 s: two wraps
+    yaw = np.arctan2(np.sin(yaw), np.cos(yaw)) + math.radians(0.5) * rng.normal(size=t.size)
+    noise = math.radians(0.3) * rng.normal(size=t.size)
+    return np.column_stack([velocity + 0.002 * rng.normal(size=t.size), np.zeros_like(t), pitch + noise, yaw])
+
+
+def distinct_parameters(seed: int = 4) -> SupervisorParameters:
+    """Parameters no two of which are equal (a branch that reads the wrong one shows), in the ranges model.c
+    takes: three different gaits for the three modes, time constants and dwells all distinct."""
+    rng = np.random.default_rng(seed)
+    times = rng.permutation(np.array([0.7, 1.3, 2.1, 3.3, 4.7, 6.1]))       # 3 time constants, slow_dwell, min_dwell
+    gaits = rng.permutation(3)
+    return SupervisorParameters(
+        velocity_time_constant_s=float(times[0]), pitch_time_constant_s=float(times[1]),
+        yaw_time_constant_s=float(times[2]), slow_dwell_s=float(times[3]), min_dwell_s=float(times[4]),
+        slow_retry_s=13.7, climb_pitch_on_rad=math.radians(5.3), climb_pitch_off_rad=math.radians(2.2),
+        slow_velocity_m_per_s=0.017, easy_gait=int(gaits[0]), climb_gait=int(gaits[1]), slow_gait=int(gaits[2]),
+        heading_target_rad=0.21, steer_gain_per_rad=0.83, steer_integral_gain_per_rad_s=0.37, steer_limit=0.29)
+
+
+def fmu_start(p: SupervisorParameters) -> dict[str, object]:
+    """The FMU's start values for `p` (variable names as in fmu.py)."""
+    return {"velocity_time_constant": p.velocity_time_constant_s, "pitch_time_constant": p.pitch_time_constant_s,
+            "yaw_time_constant": p.yaw_time_constant_s, "climb_pitch_on": p.climb_pitch_on_rad,
+            "climb_pitch_off": p.climb_pitch_off_rad, "slow_velocity": p.slow_velocity_m_per_s,
+            "slow_dwell": p.slow_dwell_s, "slow_retry": p.slow_retry_s, "min_dwell": p.min_dwell_s,
+            "easy_gait": p.easy_gait, "climb_gait": p.climb_gait, "slow_gait": p.slow_gait,
+            "heading_hold": p.heading_hold, "heading_target": p.heading_target_rad,
+            "steer_gain": p.steer_gain_per_rad, "steer_integral_gain": p.steer_integral_gain_per_rad_s,
+            "steer_limit": p.steer_limit}
+
+
+def visited_branches(inputs: np.ndarray, rows: np.ndarray, p: SupervisorParameters) -> dict[str, bool]:
+    """Which branches a run took: every mode change, the gated stall, the steer at its limit, the yaw wrap."""
+    mode = rows[:, 2].astype(int)
+    changes = {(int(a), int(b)) for a, b in zip(mode[:-1], mode[1:], strict=True) if a != b}
+    t = np.arange(1, len(rows) + 1) * DT_S
+    sloped_stall = (t > 100) & (t < 117)
+    return {"easy -> climb": (EASY, CLIMB) in changes, "climb -> easy": (CLIMB, EASY) in changes,
+            "easy -> slow": (EASY, SLOW) in changes, "slow -> easy (retry)": (SLOW, EASY) in changes,
+            "the stall rule gated off on a 3.5 deg incline (today's rule)": bool((mode[sloped_stall] == EASY).all()),
+            "climbing up and down": bool((mode[(t > 30) & (t < 45)] == CLIMB).all()
+                                         and (mode[(t > 70) & (t < 80)] == CLIMB).all()),
+            "steer at its limit": bool(np.isclose(np.abs(rows[:, 1]), p.steer_limit).any()),
+            "yaw past +-180 deg": bool((np.abs(np.diff(inputs[:, 3])) > math.pi).any())}
+
+
+def check_branches(fmu_path: Path) -> Iterator[Check]:
+    inputs, p = branch_inputs(), distinct_parameters()
+    ours, reference = fmu_run(fmu_path, inputs, fmu_start(p)), reference_run(inputs, p)
+    worst = float(np.abs(ours - reference).max())
+    branches = visited_branches(inputs, reference, p)
+    yield Check("FMU vs criterion.py with distinct parameters on a run through every branch (gait, steer, mode, "
+                "filters)", f"{worst:.1e}; branches: " + ", ".join(k for k, v in branches.items() if v),
+                "<= 1e-12, every branch", "the same criterion written twice; a branch reading the wrong parameter "
+                "or taking the wrong way differs", worst <= 1e-12 and all(branches.values()),
+                {"max": worst, **{k: int(v) for k, v in branches.items()}})
+
+
 def check_against_reference(fmu_path: Path) -> Iterator[Check]:
     inputs = synthetic_inputs()
     ours, reference = fmu_run(fmu_path, inputs), reference_run(inputs, SupervisorParameters())
@@ -113,6 +185,7 @@ def check_refusals(fmu_path: Path) -> Iterator[Check]:
 def all_checks(fmu_path: Path, progress: Callable[[str], None] | None = None, **_: object) -> list[Check]:
     groups: list[CheckGroup] = [
         ("reference", lambda: check_against_reference(fmu_path)),
+        ("branches", lambda: check_branches(fmu_path)),
         ("rules", lambda: check_rules(fmu_path)),
         ("refusals", lambda: check_refusals(fmu_path)),
     ]

@@ -105,3 +105,12 @@ def test_the_loop_delays_are_as_documented(algorithm, cpg_fmu_path, robot_fmu_pa
                                                                    else before["velocity"])
             assert float(master.get("cpg", "steer")) == before["steer"]
         assert before["steer"] != 0.0                   # the check saw a live signal
+
+
+def test_the_fmu_takes_every_branch_as_its_twin_does_with_distinct_parameters(supervisor_fmu_path):
+    """Stroke-and-gaits issue, item 5: at the default parameters several pairs are equal (climb and slow gait,
+    slow_dwell and min_dwell, the pitch and yaw time constants), so a branch reading the wrong one passed."""
+    from components.supervisor.verification import check_branches
+
+    (check,) = check_branches(supervisor_fmu_path)
+    assert check.passed, check.value

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from components.supervisor.criterion import CLIMB, EASY, SupervisorParameters, SupervisorState, step
 from cosim.master import step_order
 from cosim.scenario import load_scenario
@@ -32,3 +34,23 @@ def test_the_loop_is_stepped_cpg_robot_supervisor():
     previous communication point, the supervisor the robot's of this one (hill_course_supervised.toml)."""
     scenario = load_scenario(HILL)
     assert step_order([c.name for c in scenario.components], scenario.connections) == ["cpg", "robot", "supervisor"]
+
+
+def test_the_heading_integral_stays_within_its_clamp_and_the_steer_recovers():
+    """Anti-windup (an independent property, not the FMU's twin): held 1 rad off its heading for 40 s, the
+    integral term never exceeds the steer limit, and once the error changes sign the steer changes sign within
+    3 s (wound up, the integral of 40 s would hold it for tens of seconds)."""
+    from components.supervisor.verification import DT_S, branch_inputs, distinct_parameters
+
+    p, state = distinct_parameters(), SupervisorState()
+    inputs = branch_inputs()
+    t = np.arange(1, len(inputs) + 1) * DT_S
+    steer = []
+    for velocity, roll, pitch, yaw in inputs:
+        steer.append(step(state, p, float(velocity), (float(roll), float(pitch), float(yaw)), DT_S).steer)
+        assert abs(p.steer_integral_gain_per_rad_s * state.heading_integral) <= p.steer_limit + 1e-12
+    steer = np.array(steer)
+    held = (t > 100) & (t < 140)
+    assert (steer[held] < 0).all()                           # yaw 1 rad left of the target: steer right
+    flipped = np.flatnonzero((t > 140) & (steer > 0))
+    assert flipped.size and t[flipped[0]] - 140 < 3.0
