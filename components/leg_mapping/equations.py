@@ -150,9 +150,9 @@ def numeric_cartesian(signals: np.ndarray, stroke: CartesianStroke | None = None
     if (margins < 0).any():
         leg = int(np.argmin(margins)) + 1
         raise OutOfReachError(f"leg {leg}: foot target out of reach by {-margins[leg - 1] * 1000:.3f} mm")
-    beyond = np.abs(q) > JOINT_LIMIT_RAD
+    beyond = ~(np.abs(q) <= JOINT_LIMIT_RAD)
     if beyond.any():
-        joint = int(np.argmax(np.abs(q)))
+        joint = int(np.argmax(beyond))
         raise OutOfReachError(f"{JOINT_NAMES[joint]}: the foot target needs {q[joint]:.3f} rad, beyond the "
                               f"servo's +-{JOINT_LIMIT_RAD} rad")
     return q

@@ -46,17 +46,18 @@ fmi3Status model_update_outputs(Instance *inst) {
                 return fmi3Error;
             }
         }
-        for (i = 0; i < N_Q; i++) {
-            if (fabs(v->q_ref[i]) > JOINT_LIMIT_RAD) {
-                shell_log(inst, fmi3Error, "logStatusError",
-                          "t = %g s: leg%d_%s: the foot target needs %.3f rad, beyond the servo's +-%g rad",
-                          inst->data.time, i / 3 + 1, JOINT_KINDS[i % 3], v->q_ref[i], JOINT_LIMIT_RAD);
-                return fmi3Error;
-            }
-        }
     } else {
         const double *arg[3] = {v->signals, v->q_offset, v->q_gain};
         legs_joint(arg, res, iw, w, 0);
+    }
+    for (i = 0; i < N_Q; i++) {          /* either mapping; NaN fails the test too */
+        if (!(fabs(v->q_ref[i]) <= JOINT_LIMIT_RAD)) {
+            shell_log(inst, fmi3Error, "logStatusError",
+                      "t = %g s: leg%d_%s: the %s mapping asks for %.3f rad, beyond the servo's +-%g rad",
+                      inst->data.time, i / 3 + 1, JOINT_KINDS[i % 3], v->mapping == 1 ? "cartesian" : "joint",
+                      v->q_ref[i], JOINT_LIMIT_RAD);
+            return fmi3Error;
+        }
     }
     return fmi3OK;
 }

@@ -108,7 +108,8 @@ def check_refusals(fmu_path: Path) -> Iterator[Check]:
     past_range = np.zeros((1, N_JOINTS))
     past_range[0, 6::3], past_range[0, 7::3] = 1.5, 3.0        # rear legs forward and lifted: ankle past 2.618 rad
     cases = [(far, {"mapping": 1}), (past_range, {"mapping": 1}), (np.zeros((1, N_JOINTS)), {"mapping": 2}),
-             (np.zeros((1, N_JOINTS)), {"mapping": 1, "lift": -0.01})]
+             (np.zeros((1, N_JOINTS)), {"mapping": 1, "lift": -0.01}),
+             (np.full((1, N_JOINTS), 1.0), {"mapping": 0, "q_gain": tuple([9.0] * N_JOINTS)})]
     refused = []
     for signals, start in cases:
         try:
@@ -116,7 +117,8 @@ def check_refusals(fmu_path: Path) -> Iterator[Check]:
             refused.append(False)
         except Exception:  # noqa: BLE001 - any refusal counts (an FMU error)
             refused.append(True)
-    yield Check("refuses a target out of reach, one past the servo's range, mapping 2, a negative lift",
+    yield Check("refuses a target out of reach, one past the servo's range, mapping 2, a negative lift, joint "
+                "references past the servo's range",
                 f"{sum(refused)} of {len(cases)}", f"{len(cases)} of {len(cases)}", "model.c", all(refused), {})
 
 

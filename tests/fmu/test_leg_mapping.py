@@ -40,10 +40,11 @@ def legs_fmu_path():
     return component("leg_mapping").build().path
 
 
-def _scenario(mapping: int | None, stop: float = 3.0, mu_body: float = 1.0):
+def _scenario(mapping: int | None, stop: float = 3.0, mu_body: float = 1.0, algorithm: str = "gauss-seidel"):
     legs, connections = DIRECT if mapping is None else THROUGH_LEGS
-    return parse_scenario(SCENARIO.format(mapping=mapping, stop=stop, mu_body=mu_body,
-                                          legs=legs.format(mapping=mapping), connections=connections), "<test>")
+    text = SCENARIO.format(mapping=mapping, stop=stop, mu_body=mu_body, legs=legs.format(mapping=mapping),
+                           connections=connections)
+    return parse_scenario(text.replace("step = 0.01", f"step = 0.01\nalgorithm = \"{algorithm}\""), "<test>")
 
 
 def test_the_verification_passes(legs_fmu_path, robot_fmu_path):
@@ -77,3 +78,11 @@ def test_a_stroke_out_of_reach_stops_the_run_naming_the_leg(cpg_fmu_path, robot_
     """mu_body 3.2 asks the hips for a 15.7 cm half stroke: beyond the corner legs' reach."""
     with pytest.raises(HexapodError, match="leg [1-6]'s foot target .* is out of reach by"):
         run_scenario(resolve(_scenario(1, stop=2.0, mu_body=3.2)), log=False)
+
+
+def test_under_jacobi_the_leg_mapping_adds_a_step_of_delay(cpg_fmu_path, robot_fmu_path, legs_fmu_path):
+    """The README's caveat: Gauss-Seidel steps CPG, leg mapping, robot in order (the same run as direct), Jacobi
+    gives every FMU the others' previous outputs (one more step between the CPG and the robot: another run)."""
+    direct = run_scenario(resolve(_scenario(None, stop=2.0, algorithm="jacobi")), log=False).main_metrics
+    through = run_scenario(resolve(_scenario(0, stop=2.0, algorithm="jacobi")), log=False).main_metrics
+    assert through.distance_m != direct.distance_m

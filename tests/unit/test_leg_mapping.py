@@ -58,6 +58,32 @@ def test_the_inverse_puts_every_foot_on_its_target_by_pinocchio(model):
     assert tried > 100 and worst <= 1e-9
 
 
+def test_the_inverse_recovers_the_angles_themselves():
+    """Not only the foot: the angles on the standing branch, theta_1 wrapped into (-pi, pi] (the left legs' hips
+    point near +-180 deg, where an unwrapped atan2 difference is off by 2 pi)."""
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        for leg in range(1, 7):
+            theta = np.array([rng.uniform(-1.0, 1.0), rng.uniform(-0.4, 1.0), rng.uniform(-2.4, -0.5)])
+            target = foot_position_eq4(robot.hip_position_m(leg), robot.hip_yaw_outward_rad(leg), theta)
+            solved, margin = _inverse(leg, target)
+            if margin > 0:
+                assert solved == pytest.approx(theta, abs=1e-9), (leg, theta)
+
+
+def test_a_rising_hip_signal_moves_every_foot_forward_under_both_mappings(model):
+    """The stroke's direction per leg: for each leg alone, a rising hip signal moves its foot forward (+x) with
+    the joint mapping (signed gains, README) and with the Cartesian one, by Pinocchio."""
+    for leg in range(1, 7):
+        moved = {}
+        for s in (-0.3, 0.3):
+            signals = np.zeros(18)
+            signals[3 * (leg - 1)] = s
+            joint = np.array(JointMapping().offset_rad) + np.array(JointMapping().gain_rad) * signals
+            moved[s] = (_feet(model, joint)[leg - 1], _feet(model, legs.numeric_cartesian(signals))[leg - 1])
+        assert moved[0.3][0][0] > moved[-0.3][0][0] and moved[0.3][1][0] > moved[-0.3][1][0], leg
+
+
 def test_the_standing_pose_is_the_zero_signal_and_the_gains_are_the_joint_mappings():
     assert legs.numeric_cartesian(np.zeros(18)) == pytest.approx(np.tile(robot.STANDING_JOINT_ANGLES_RAD, 6),
                                                                 abs=1e-12)
