@@ -100,3 +100,49 @@ def test_the_readmes_reading_of_the_references_holds():
     assert round(score(straighter) / slope["reference_cm_per_s"], 2) == 0.68
     assert abs(slope["best"]["lateral_drift_cm"]) > 500                              # metres in 200 s
     assert abs(straighter["lateral_drift_cm"]) < abs(slope["best"]["lateral_drift_cm"]) / 2     # straighter
+
+
+def test_the_readmes_reading_of_the_sand_paper_runs_holds():
+    """learning/README.md's reading of the headline task, statement by statement, against the summary."""
+    if not experiments.SUMMARY_PATH.exists():
+        pytest.skip("no committed learning summary yet")
+    tasks = json.loads(experiments.SUMMARY_PATH.read_text())["tasks"]
+    if not tasks.get("sand_paper_omega3.14", {}).get("learners"):
+        pytest.skip("no committed sand-paper runs")
+    sand = tasks["sand_paper_omega3.14"]
+    learners = {k: v for k, v in sand["learners"].items() if k in experiments.LEARNERS}
+    median = {k: v["final_cm_per_s"]["median"] for k, v in learners.items()}
+    assert sand["default_cm_per_s"] == 0.0 and all(m > 0 for m in median.values())       # every one beats it
+    assert all(v["final_fraction_of_reference"]["median"] < experiments.LEVEL for v in learners.values())
+    default = learners["sb3_ddpg_default"]
+    assert max(median, key=median.get) == "sb3_ddpg_default"
+    assert default["reached"] == len(default["seeds"]) == 5
+    assert [k for k, v in learners.items() if v["stayed"] > 0] == ["sb3_ddpg_default"]
+    assert median["ours"] > median["sb3_ddpg_matched"]
+    ours, matched = learners["ours"]["final_cm_per_s"], learners["sb3_ddpg_matched"]["final_cm_per_s"]
+    assert ours["median_low"] < matched["median_high"]                                    # the intervals overlap
+    share = {k: v["training_episodes_ending_on_torque"] / v["training_episodes"] for k, v in learners.items()}
+    assert min(share, key=share.get) == "cma_es"
+    assert all(share[k] > 0.5 for k in share if k != "cma_es")
+
+
+def test_the_readmes_reading_of_the_cost_ablation_holds():
+    """learning/README.md, "Costs that act, measured": the torque-ending share moves by under 10 points; the
+    median final score is higher and the median heading change smaller with today's costs; intervals overlap."""
+    import numpy as np
+
+    if not experiments.SUMMARY_PATH.exists():
+        pytest.skip("no committed learning summary yet")
+    learners = json.loads(experiments.SUMMARY_PATH.read_text())["tasks"].get("sand_paper_omega3.14", {}).get(
+        "learners", {})
+    if "ours_costs_at_events" not in learners:
+        pytest.skip("no committed ablation runs")
+    ours, before = learners["ours"], learners["ours_costs_at_events"]
+
+    def share(s: dict) -> float:
+        return s["training_episodes_ending_on_torque"] / s["training_episodes"]
+
+    assert 0 <= share(before) - share(ours) < 0.10
+    assert ours["final_cm_per_s"]["median"] > before["final_cm_per_s"]["median"]
+    assert ours["final_cm_per_s"]["median_low"] < before["final_cm_per_s"]["median_high"]
+    assert np.median(np.abs(ours["final_heading_change_deg"])) < np.median(np.abs(before["final_heading_change_deg"]))
