@@ -238,16 +238,19 @@ def overview_table(summary: dict) -> str:
     """The top README's table: per task with runs, the reference, the default, and the final greedy score of our
     DDPG and of the matched stable-baselines3 DDPG (medians over seeds, bootstrap 95 % intervals)."""
     lines = ["| task | reference optimum (cm/s) | CPG default | ours, final greedy | SB3 DDPG matched, final greedy "
-             "| ours: stays at 95 % from (seeds that did) |", "|---|---|---|---|---|---|"]
+             "| ours: stays at 95 % from (seeds that did) | highest median of the benchmark's learners |",
+             "|---|---|---|---|---|---|---|"]
     for name, t in summary["tasks"].items():
         ours, sb3 = t["learners"].get("ours"), t["learners"].get("sb3_ddpg_matched")
         if ours is None:
             continue
+        ranked = {k: v for k, v in t["learners"].items() if k in LEARNERS}
+        best = max(ranked, key=lambda k: ranked[k]["final_cm_per_s"]["median"])
         lines.append(f"| {name} | {t['reference_cm_per_s']:.2f} | {t['default_cm_per_s']:.2f} "
                      f"({100 * t['default_fraction']:.0f} %) | {_interval(ours['final_cm_per_s'])} | "
                      f"{_interval(sb3['final_cm_per_s']) if sb3 else '-'} | "
                      f"{_interval(ours['stays_from_level'], 0, ours['blocks'] + 1)} ({ours['stayed']} of "
-                     f"{len(ours['seeds'])}) |")
+                     f"{len(ours['seeds'])}) | {best}: {_interval(ranked[best]['final_cm_per_s'])} |")
     return "\n".join(lines)
 
 

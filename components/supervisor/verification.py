@@ -60,8 +60,8 @@ def branch_inputs(seed: int = 11) -> np.ndarray:
     """(n, 4) inputs that take every branch of the criterion (stroke-and-gaits issue, item 5), in order: level
     walking; a ramp up (pitch -9 deg) on which the robot stalls; level; a ramp down (+9 deg); level; a stall on
     a 3.5 deg incline (between the thresholds: EASY, and the stall rule gated off there); a stall on level ground
-    long enough for SLOW and its retry; and through all of it a yaw that turns past +-180 deg twice and then
-    holds 1 rad off the target for 40 s (the integral against its anti-windup clamp) before swinging to -1 rad."""
+    long enough for SLOW and its retry; and through all of it a yaw that turns past +-180 deg and then holds at
+    1 rad (0.79 rad off the target) for 80 s (the integral against its anti-windup clamp) before swinging to -1."""
     rng = np.random.default_rng(seed)
     segments = [  # (seconds, velocity m/s, pitch deg)
         (10, 0.08, -1.0), (25, 0.03, -9.0), (12, 0.003, -9.0), (15, 0.08, -1.0), (20, 0.06, 9.0), (15, 0.08, 0.5),
@@ -69,7 +69,7 @@ def branch_inputs(seed: int = 11) -> np.ndarray:
     velocity = np.concatenate([np.full(int(t / DT_S), v) for t, v, _ in segments])
     pitch = np.concatenate([np.full(int(t / DT_S), math.radians(d)) for t, _, d in segments])
     t = np.arange(velocity.size) * DT_S
-    yaw = np.where(t < 60, 0.12 * t, np.where(t < 140, 1.0, -1.0))          # 7.2 rad by 60 s: two wraps
+    yaw = np.where(t < 60, 0.12 * t, np.where(t < 140, 1.0, -1.0))          # 7.2 rad by 60 s: one wrap
     yaw = np.arctan2(np.sin(yaw), np.cos(yaw)) + math.radians(0.5) * rng.normal(size=t.size)
     noise = math.radians(0.3) * rng.normal(size=t.size)
     return np.column_stack([velocity + 0.002 * rng.normal(size=t.size), np.zeros_like(t), pitch + noise, yaw])

@@ -102,6 +102,16 @@ def test_the_readmes_reading_of_the_references_holds():
     assert abs(straighter["lateral_drift_cm"]) < abs(slope["best"]["lateral_drift_cm"]) / 2     # straighter
 
 
+def _torque_share_after_first_block(task_name: str, learner: str) -> float:
+    """Share of a learner's training episodes ending on the torque event from block 2 on (its seed files)."""
+    ended = torque = 0
+    for path in sorted((RESULTS_DIR / task_name / learner).glob("seed*.json")):
+        for block in json.loads(path.read_text())["blocks"][1:]:
+            ended += block["training"]["episodes_ended"]
+            torque += block["training"]["endings"].get("joint torque", 0)
+    return torque / ended
+
+
 def test_the_readmes_reading_of_the_sand_paper_runs_holds():
     """learning/README.md's reading of the headline task, statement by statement, against the summary."""
     if not experiments.SUMMARY_PATH.exists():
@@ -110,25 +120,30 @@ def test_the_readmes_reading_of_the_sand_paper_runs_holds():
     if not tasks.get("sand_paper_omega3.14", {}).get("learners"):
         pytest.skip("no committed sand-paper runs")
     sand = tasks["sand_paper_omega3.14"]
-    learners = {k: v for k, v in sand["learners"].items() if k in experiments.LEARNERS}
-    median = {k: v["final_cm_per_s"]["median"] for k, v in learners.items()}
-    assert sand["default_cm_per_s"] == 0.0 and all(m > 0 for m in median.values())       # every one beats it
-    assert all(v["final_fraction_of_reference"]["median"] < experiments.LEVEL for v in learners.values())
+    every = sand["learners"]
+    learners = {k: v for k, v in every.items() if k in experiments.LEARNERS}
+    median = {k: v["final_cm_per_s"]["median"] for k, v in every.items()}
+    assert sand["default_cm_per_s"] == 0.0 and all(m > 0 for m in median.values())       # medians above it
+    assert all(v["final_fraction_of_reference"]["median"] < experiments.LEVEL for v in every.values())
+    assert every["sb3_ddpg_matched"]["final_cm_per_s"]["median_low"] < 0
+    assert every["ours_costs_at_events"]["final_cm_per_s"]["median_low"] < 0
     default = learners["sb3_ddpg_default"]
     assert max(median, key=median.get) == "sb3_ddpg_default"
     assert default["reached"] == len(default["seeds"]) == 5
-    assert [k for k, v in learners.items() if v["stayed"] > 0] == ["sb3_ddpg_default"]
-    assert median["ours"] > median["sb3_ddpg_matched"]
+    assert [k for k, v in every.items() if v["stayed"] > 0] == ["sb3_ddpg_default"] and default["stayed"] == 1
     ours, matched = learners["ours"]["final_cm_per_s"], learners["sb3_ddpg_matched"]["final_cm_per_s"]
-    assert ours["median_low"] < matched["median_high"]                                    # the intervals overlap
+    assert median["ours"] > median["sb3_ddpg_matched"] and ours["median_low"] < matched["median_high"]
+    assert median["ours"] < median["sb3_ddpg_default"] and ours["median_high"] > default["final_cm_per_s"]["median_low"]
     share = {k: v["training_episodes_ending_on_torque"] / v["training_episodes"] for k, v in learners.items()}
     assert min(share, key=share.get) == "cma_es"
     assert all(share[k] > 0.5 for k in share if k != "cma_es")
+    assert _torque_share_after_first_block("sand_paper_omega3.14", "sb3_ddpg_default") < 0.5
 
 
 def test_the_readmes_reading_of_the_cost_ablation_holds():
-    """learning/README.md, "Costs that act, measured": the torque-ending share moves by under 10 points; the
-    median final score is higher and the median heading change smaller with today's costs; intervals overlap."""
+    """learning/README.md, "Costs that act, measured": the torque-ending share moves by under 10 points, over the
+    whole budget and after the first block; the median final score is higher and the median heading change
+    smaller with today's costs; the scores' intervals overlap."""
     import numpy as np
 
     if not experiments.SUMMARY_PATH.exists():
@@ -143,6 +158,8 @@ def test_the_readmes_reading_of_the_cost_ablation_holds():
         return s["training_episodes_ending_on_torque"] / s["training_episodes"]
 
     assert 0 <= share(before) - share(ours) < 0.10
+    later = [_torque_share_after_first_block("sand_paper_omega3.14", k) for k in ("ours_costs_at_events", "ours")]
+    assert 0 <= later[0] - later[1] < 0.10
     assert ours["final_cm_per_s"]["median"] > before["final_cm_per_s"]["median"]
     assert ours["final_cm_per_s"]["median_low"] < before["final_cm_per_s"]["median_high"]
     assert np.median(np.abs(ours["final_heading_change_deg"])) < np.median(np.abs(before["final_heading_change_deg"]))

@@ -37,9 +37,9 @@ def test_the_loop_is_stepped_cpg_robot_supervisor():
 
 
 def test_the_heading_integral_stays_within_its_clamp_and_the_steer_recovers():
-    """Anti-windup (an independent property, not the FMU's twin): held 1 rad off its heading for 40 s, the
+    """Anti-windup (an independent property, not the FMU's twin): held 0.79 rad off its heading for 80 s, the
     integral term never exceeds the steer limit, and once the error changes sign the steer changes sign within
-    3 s (wound up, the integral of 40 s would hold it for tens of seconds)."""
+    3 s (wound up, the integral of 80 s would hold it for tens of seconds)."""
     from components.supervisor.verification import DT_S, branch_inputs, distinct_parameters
 
     p, state = distinct_parameters(), SupervisorState()
