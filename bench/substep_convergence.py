@@ -7,7 +7,8 @@ discrete event (a foot landing on the edge where a course's floor meets its sand
 moving the start by a micrometre changes them by a few per cent at any sub-step. Every run is therefore an
 ensemble of ENSEMBLE starts moved by 0, 1, 2, ... um along x, and a difference counts only beyond twice its
 standard error. Velocities near zero (the learning scenarios start at the policy's zero action, which swings
-around the origin) are compared with a floor, VELOCITY_FLOOR_CM_PER_S.
+around the origin) are compared with a floor, VELOCITY_FLOOR_CM_PER_S; so are slips near zero (straight strokes
+on a rigid floor: 3.4 mm/s), against SLIP_FLOOR_MM_PER_S.
 
     python -m bench.substep_convergence [--stop-time S] [--ensemble N] [--json PATH]
 """
@@ -32,6 +33,10 @@ SUB_STEPS_S = (0.5e-3, 1e-3, 2e-3)
 TOLERANCE = 0.01
 #: 1 % of 5 cm/s: below it, velocity errors are measured against this instead of the reference itself.
 VELOCITY_FLOOR_CM_PER_S = 0.05
+#: The stroke-and-gaits issue's bar for a non-slipping stance (10 mm/s): a slip below it is compared at this scale
+#: (1 % of it is 0.1 mm/s), not at its own, where a 0.05 mm/s change is a per cent.
+SLIP_FLOOR_MM_PER_S = 10.0
+FLOORS = {"forward_velocity_cm_per_s": VELOCITY_FLOOR_CM_PER_S, "foot_slip_mm_per_s": SLIP_FLOOR_MM_PER_S}
 QUANTITIES = ("forward_velocity_cm_per_s", "mechanical_energy_j", "foot_slip_mm_per_s")
 STOP_S = 20.0
 ENSEMBLE = 4
@@ -76,7 +81,7 @@ def measure(scenario: Scenario, sub_step_s: float, stop_s: float, ensemble: int 
 
 def relative_error(quantity: str, value: Measurement, reference: Measurement) -> float:
     """|difference| / scale, with differences within twice their standard error counted as none."""
-    floor = VELOCITY_FLOOR_CM_PER_S if quantity == "forward_velocity_cm_per_s" else 0.0
+    floor = FLOORS.get(quantity, 0.0)
     scale = max(abs(reference.mean[quantity]), floor)
     noise = 2 * math.hypot(value.standard_error[quantity], reference.standard_error[quantity])
     difference = max(0.0, abs(value.mean[quantity] - reference.mean[quantity]) - noise)

@@ -31,6 +31,10 @@ def system(cpg_fmu_path, robot_fmu_path):  # noqa: ANN201 - a System
     return resolve(load_scenario("scenarios/tripod_flat.toml"))
 
 
+#: Longer than any client takes on a busy machine (at 40x real time, 7 hours): the client's stop ends the run.
+LONG_S = 1e6
+
+
 def _advertised(ws: object, topics: set[str], deadline: float) -> dict[str, dict]:
     channels: dict[str, dict] = {}
     while not topics <= set(channels) and time.monotonic() < deadline:
@@ -45,7 +49,7 @@ def test_a_client_sees_the_logs_topics_and_valid_messages_while_the_run_goes(sys
     stop, received = threading.Event(), {}
     with LiveView(system, port=0) as live:
         runner = threading.Thread(target=lambda: received.setdefault("result", run_scenario(
-            system, 600.0, log=False, live=live, controller=lambda master: stop.is_set())))
+            system, LONG_S, log=False, live=live, controller=lambda master: stop.is_set())))
         runner.start()
         try:
             with connect(live.url, subprotocols=[SUBPROTOCOL]) as ws:
@@ -76,7 +80,7 @@ def test_a_client_sees_the_logs_topics_and_valid_messages_while_the_run_goes(sys
     stamps = [stamp for stamp, _ in got["/robot/base"]]
     assert stamps == sorted(stamps) and stamps[-1] > stamps[0]              # simulation time, advancing
     assert "<robot" in got["/robot_description"][0][1]["data"]               # sent again to a late subscriber
-    assert received["result"].simulated_s < 600.0                           # it ran until the client was done
+    assert received["result"].simulated_s < LONG_S                          # it ran until the client was done
 
 
 def test_a_port_in_use_is_a_clear_error(system):

@@ -73,7 +73,8 @@ def test_an_input_nothing_drives_is_a_warning(cpg_fmu_path, robot_fmu_path, tmp_
 def test_shipped_scenarios_resolve_without_warnings(path, cpg_fmu_path, robot_fmu_path):
     system = resolve(load_scenario(path))
     assert system.warnings == ()
-    expected = {"cpg", "robot"} | ({"supervisor"} if "supervised" in path.stem else set())
+    expected = ({"cpg", "robot"} | ({"supervisor"} if "supervised" in path.stem else set())
+                | ({"leg_mapping"} if "cartesian" in path.stem else set()))
     assert {c.model_identifier for c in system.components} == expected
 
 
