@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import math
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
 from components.cpg.equations import (
@@ -20,6 +18,7 @@ from components.cpg.equations import (
 )
 from components.cpg.gaits import GAITS, TOPOLOGIES
 from components.fmi3.build import BuildResult, ModelSpec, build_fmu
+from components.fmi3.casadi_code import generated_c
 from components.fmi3.model_description import DefaultExperiment
 from components.fmi3.variables import Variable
 from components.legs import N_JOINTS
@@ -152,15 +151,7 @@ def layout_header() -> str:
 
 def generated_sources() -> dict[str, str]:
     """CasADi-generated C code for the CPG functions, and the layout header."""
-    with tempfile.TemporaryDirectory(prefix="cpg-casadi-") as tmp:
-        generator = ca.CodeGenerator("cpg_casadi.c", {"with_header": True, "casadi_real": "double",
-                                                      "casadi_int": "long long int"})
-        for function in casadi_functions().values():
-            generator.add(function)
-        generator.generate(tmp + "/")
-        code = {name: (Path(tmp) / name).read_text() for name in ("cpg_casadi.c", "cpg_casadi.h")}
-    code["cpg_layout.h"] = layout_header()
-    return code
+    return {**generated_c("cpg_casadi", casadi_functions().values()), "cpg_layout.h": layout_header()}
 
 
 def spec() -> ModelSpec:

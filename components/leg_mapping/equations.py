@@ -89,8 +89,9 @@ def cartesian_targets(signals: ca.SX, half_stroke_m: ca.SX | float, lift_m: ca.S
 
 
 def cartesian_references(signals: ca.SX, half_stroke_m: ca.SX | float,
-                         lift_m: ca.SX | float) -> tuple[ca.SX, ca.SX]:
-    """Joint references (18,) and each leg's reach margin (6,) of the Cartesian mapping."""
+                         lift_m: ca.SX | float) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """The Cartesian mapping: joint references (18,), the foot targets they reach (18,) and each leg's reach
+    margin (6,)."""
     targets = cartesian_targets(signals, half_stroke_m, lift_m)
     angles, margins = [], []
     for leg in LEG_NUMBERS:
@@ -98,7 +99,7 @@ def cartesian_references(signals: ca.SX, half_stroke_m: ca.SX | float,
                                            targets[3 * (leg - 1):3 * leg])
         angles.append(theta)
         margins.append(margin)
-    return ca.vertcat(*angles), ca.vertcat(*margins)
+    return ca.vertcat(*angles), targets, ca.vertcat(*margins)
 
 
 def foot_positions(q: ca.SX, lengths_m: tuple[float, float, float] = LINK_LENGTHS_M) -> ca.SX:
@@ -127,12 +128,10 @@ def casadi_functions() -> dict[str, ca.Function]:
     signals = ca.SX.sym("signals", N_JOINTS)
     half_stroke, lift = ca.SX.sym("half_stroke"), ca.SX.sym("lift")
     offset, gain = ca.SX.sym("offset", N_JOINTS), ca.SX.sym("gain", N_JOINTS)
-    q_cartesian, margins = cartesian_references(signals, half_stroke, lift)
-    targets = cartesian_targets(signals, half_stroke, lift)
     q_joint = offset + gain * signals
     feet = foot_positions(q_joint)
     return {"legs_cartesian": ca.Function("legs_cartesian", [signals, half_stroke, lift],
-                                          [q_cartesian, targets, margins]),
+                                          list(cartesian_references(signals, half_stroke, lift))),
             "legs_joint": ca.Function("legs_joint", [signals, offset, gain], [q_joint, feet, reach_margins(feet)])}
 
 

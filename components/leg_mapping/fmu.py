@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-import casadi as ca
-
 from components.fmi3.build import BuildResult, ModelSpec, build_fmu
+from components.fmi3.casadi_code import generated_c
 from components.fmi3.model_description import DefaultExperiment
 from components.fmi3.variables import Variable
 from components.leg_geometry import JOINT_LIMIT_RAD, JointMapping
@@ -70,15 +68,7 @@ def layout_header() -> str:
 
 def generated_sources() -> dict[str, str]:
     """CasADi-generated C code for both mappings, and the layout header."""
-    with tempfile.TemporaryDirectory(prefix="legs-casadi-") as tmp:
-        generator = ca.CodeGenerator("legs_casadi.c", {"with_header": True, "casadi_real": "double",
-                                                       "casadi_int": "long long int"})
-        for function in casadi_functions().values():
-            generator.add(function)
-        generator.generate(tmp + "/")
-        code = {name: (Path(tmp) / name).read_text() for name in ("legs_casadi.c", "legs_casadi.h")}
-    code["legs_layout.h"] = layout_header()
-    return code
+    return {**generated_c("legs_casadi", casadi_functions().values()), "legs_layout.h": layout_header()}
 
 
 def spec() -> ModelSpec:

@@ -4,6 +4,7 @@ straight; the joint mapping is offset + gain * signal; targets out of reach and 
 
 from __future__ import annotations
 
+import functools
 import zipfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -50,11 +51,18 @@ def robot_urdf(robot_fmu_path: Path) -> str:
         return archive.read("resources/hexapod.urdf").decode()
 
 
+@functools.cache
+def _pinocchio_model(urdf: str) -> object:
+    import pinocchio as pin
+
+    return pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
+
+
 def pinocchio_feet(urdf: str, q: np.ndarray) -> np.ndarray:
     """Foot positions (n, 18) by Pinocchio for joint angles (n, 18), the body at the origin; `urdf` the robot's."""
     import pinocchio as pin
 
-    model = pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
+    model = _pinocchio_model(urdf)
     data, frames = model.createData(), [model.getFrameId(f"leg{leg}_foot") for leg in range(1, 7)]
     feet = []
     for row in q:
