@@ -1,10 +1,16 @@
 """The gait-transition issue's evidence: the hill course walked with one gait only (with and without heading
 hold) and with the supervisor choosing the gait; and straight-line speed with and without heading hold for
-every gait and terrain.
+every gait and terrain. The stroke-and-gaits issue's: the supervisor's expected-velocity table (every gait and
+mapping on every incline of its grid) and the steep hill course walked by every gait and the supervisor with
+both mappings.
 
-    python -m bench.supervisor_comparison [--json PATH]
+    python -m bench.supervisor_comparison [--json PATH]      # the hill course and the straight lines
+    python -m bench.supervisor_comparison --expected    # the table: bench/results/supervisor_expected_velocity.json
+    python -m bench.supervisor_comparison --steep       # the steep course: bench/results/steep_hill_course.json
+    python -m bench.supervisor_comparison --line        # the line follower: bench/results/line_follower.json
 
-Time to finish: when the body first reaches FINISH_X_M (the end of the ramp down plus 0.5 m), within STOP_S.
+Time to finish: when the body first reaches the course's finish line (the end of the ramp down plus 0.5 m),
+within the stop time.
 """
 
 from __future__ import annotations
@@ -24,6 +30,20 @@ ROOT = Path(__file__).resolve().parents[1]
 FINISH_X_M = 4.5
 STOP_S = 150.0
 SUPERVISED = ROOT / "scenarios" / "hill_course_supervised.toml"
+STEEP = ROOT / "scenarios" / "steep_hill_course.toml"
+STEEP_SUPERVISED = ROOT / "scenarios" / "steep_hill_course_supervised.toml"
+STEEP_FINISH_X_M = 4.6
+#: Over the crest: from 0.1 m before the plateau's end (x = 3.0 m) to 0.2 m down the descent (along x).
+CREST_WINDOW_M = (2.9, 3.2)
+STEEP_STOP_S = 300.0
+RESULTS = ROOT / "bench" / "results"
+EXPECTED_RESULT = RESULTS / "supervisor_expected_velocity.json"
+STEEP_RESULT = RESULTS / "steep_hill_course.json"
+HILL_RESULT = RESULTS / "supervisor_comparison.json"
+MAPPINGS = ("joint", "cartesian")
+#: The expected-velocity runs: FLAT_M of level ground, LEAD_M at half the incline (an entry a gait can take),
+#: then the incline for ever; the velocity is taken over MEASURE_S from when the body is ON_M into the incline.
+FLAT_M, LEAD_M, ON_M, MEASURE_S, TABLE_STOP_S = 0.6, 0.3, 0.25, 60.0, 150.0
 
 
 def _with_supervisor(parameters: dict[str, object]) -> Scenario:
@@ -41,34 +61,47 @@ def course_runs() -> dict[str, Scenario]:
     runs: dict[str, Scenario] = {}
     for gait in GAITS:
         runs[f"{gait.name} only, open loop"] = _open_loop(gait.index)
-        fixed = {"easy_gait": gait.index, "climb_gait": gait.index, "slow_gait": gait.index}
-        runs[f"{gait.name} only, heading held"] = _with_supervisor(fixed)
+        runs[f"{gait.name} only, heading held"] = _with_supervisor(_fixed_gait(gait.index))
     runs["supervisor (tripod / wave on ramps / wave after a stall), heading held"] = _with_supervisor({})
     runs["supervisor with the paper's quadruped on ramps, heading held"] = _with_supervisor({"climb_gait": 1})
+    runs["supervisor, performance criterion (the joint mapping's table), heading held"] = _with_supervisor(
+        {"criterion": 1})
     return runs
 
 
-def walk(scenario: Scenario, label: str) -> dict:
+def walk(scenario: Scenario, label: str, finish_x_m: float = FINISH_X_M, stop_s: float = STOP_S,
+         window_m: tuple[float, float] | None = None) -> dict:
+    """Walk to the finish line: its time (NaN if not reached), the metrics, the gait changes; with `window_m`,
+    the time from the body's first reaching its start to its first reaching its end (NaN if not)."""
     system = resolve(scenario)
     finish: dict[str, float] = {}
+    reached: dict[float, float] = {}
     changes: list[float] = []
+    gaits: list[str] = []
     supervised = bool(system.of_kind("supervisor"))
     last = {"gait": None}
 
     def watch(master: object) -> bool:
         x = float(master.get("robot", "base_position")[0])
-        if "t" not in finish and x >= FINISH_X_M:
+        for edge in window_m or ():
+            if edge not in reached and x >= edge:
+                reached[edge] = master.time_s
+        if "t" not in finish and x >= finish_x_m:
             finish["t"] = master.time_s
         if supervised:
             gait = int(master.get("supervisor", "gait"))
             if last["gait"] is not None and gait != last["gait"]:
                 changes.append(master.time_s)
+                gaits.append(GAITS[gait].name)
             last["gait"] = gait
         return "t" in finish                     # stop at the finish line
 
-    result = run_scenario(system, STOP_S, log=False, controller=watch)
+    result = run_scenario(system, stop_s, log=False, controller=watch)
     m = result.main_metrics
-    return {"label": label, "finish_s": finish.get("t", math.nan), "distance_m": m.distance_m,
+    window = {"window_s": reached[window_m[1]] - reached[window_m[0]] if len(reached) == 2 else math.nan} \
+        if window_m else {}
+    return {"label": label, "finish_s": finish.get("t", math.nan), "distance_m": m.distance_m, **window,
+            "changes_s": changes, "gaits_after": gaits,
             "energy_j": m.mechanical_energy_j, "cost_of_transport": m.cost_of_transport, "fell": m.fell,
             "lateral_drift_cm": m.lateral_drift_m * 100, "gait_changes": len(changes),
             "regions": m.regions}
@@ -88,7 +121,7 @@ def straight(gait: int, terrain: str, held: bool) -> Scenario:
     open_loop = gait_terrain_scenario(gait, terrain, 20.0)
     if not held:
         return open_loop
-    fixed = {"easy_gait": gait, "climb_gait": gait, "slow_gait": gait}
+    fixed = _fixed_gait(gait)
     links = [{"from": str(c.source), "to": str(c.target)} for c in open_loop.connections] + HOLD_LINKS
     return scenario_variant(open_loop, {"components.supervisor": {"fmu": "supervisor", "parameters": fixed},
                                         "connections": links}, name=f"{open_loop.name}_held")
@@ -111,7 +144,7 @@ def markdown(course: list[dict], straight: dict) -> str:
     lines = ["| hill course | time to x = 4.5 m | distance | energy | cost of transport | gait changes | falls |",
              "|---|---|---|---|---|---|---|"]
     for r in course:
-        finish = f"{r['finish_s']:.1f} s" if not math.isnan(r["finish_s"]) else f"not in {STOP_S:g} s"
+        finish = f"{r['finish_s']:.1f} s" if r["finish_s"] is not None else f"not in {STOP_S:g} s"
         lines.append(f"| {r['label']} | {finish} | {r['distance_m']:.2f} m | {r['energy_j']:.1f} J | "
                      f"{r['cost_of_transport']:.2f} | {r['gait_changes']} | {'yes' if r['fell'] else 'none'} |")
     lines += ["", "| terrain | " + " | ".join(f"{g.name} open / held" for g in GAITS) + " |",
@@ -123,15 +156,275 @@ def markdown(course: list[dict], straight: dict) -> str:
     return "\n".join(lines)
 
 
+def _fixed_gait(gait: int) -> dict[str, object]:
+    """The supervisor's parameters for one gait throughout (the incline criterion with every mode on it)."""
+    return {"criterion": 0, "easy_gait": gait, "climb_gait": gait, "slow_gait": gait}
+
+
+def steep_variant(mapping: str, supervisor: dict[str, object], course: list[dict] | None = None,
+                  stop_s: float = STEEP_STOP_S) -> Scenario:
+    """The steep course's scenario with `mapping`, the supervisor's parameters replaced by `supervisor`, and
+    another `course` if given."""
+    edits: dict[str, object] = {"components.legs.parameters.mapping": MAPPINGS.index(mapping),
+                                "components.supervisor.parameters": supervisor, "experiment.stop": stop_s,
+                                "logging.enabled": False}
+    if course is not None:
+        edits["components.robot.course"] = course
+    return scenario_variant(load_scenario(STEEP), edits)
+
+
+def incline_course(incline_deg: float) -> list[dict]:
+    return [{"length": FLAT_M, "terrain": "sand_paper", "slope_deg": 0.0},
+            {"length": LEAD_M, "terrain": "sand_paper", "slope_deg": incline_deg / 2},
+            {"terrain": "sand_paper", "slope_deg": incline_deg}]
+
+
+def incline_velocity(mapping: str, gait: int, incline_deg: float) -> dict[str, object]:
+    """One gait's forward velocity (world x, m/s) on an incline entered from the level: over MEASURE_S from when
+    the body is ON_M into it; 0 (and `got_on` false) if it never gets that far in TABLE_STOP_S."""
+    system = resolve(steep_variant(mapping, _fixed_gait(gait), incline_course(incline_deg), TABLE_STOP_S))
+    start_x = FLAT_M + LEAD_M + ON_M
+    seen: dict[str, float] = {}
+
+    def watch(master: object) -> bool:
+        x = float(master.get("robot", "base_position")[0])
+        if "t0" not in seen and x >= start_x:
+            seen["t0"], seen["x0"] = master.time_s, x
+        if "t0" in seen and master.time_s >= seen["t0"] + MEASURE_S:
+            seen["x1"] = x
+            return True
+        return False
+
+    metrics = run_scenario(system, TABLE_STOP_S, log=False, controller=watch).main_metrics
+    got_on = "x1" in seen
+    velocity = (seen["x1"] - seen["x0"]) / MEASURE_S if got_on else 0.0
+    return {"velocity_m_per_s": max(velocity, 0.0), "got_on": got_on, "fell": metrics.fell,
+            "lateral_drift_cm": metrics.lateral_drift_m * 100}
+
+
+def expected_velocity_table() -> dict[str, object]:
+    """Mapping -> the 15 expected velocities (gait-major, at the supervisor's incline grid) and each run's detail."""
+    from components.supervisor.criterion import INCLINE_GRID_DEG
+
+    tables: dict[str, object] = {}
+    for mapping in MAPPINGS:
+        rows = [[incline_velocity(mapping, gait.index, incline) for incline in INCLINE_GRID_DEG] for gait in GAITS]
+        tables[mapping] = {"expected_velocity_m_per_s": [round(r["velocity_m_per_s"], 4) for row in rows for r in row],
+                           "runs": {gait.name: row for gait, row in zip(GAITS, rows, strict=True)}}
+        print(mapping, tables[mapping]["expected_velocity_m_per_s"], flush=True)
+    return {"source": "python -m bench.supervisor_comparison --expected (steep_hill_course.toml: CPG defaults, "
+                      "heading held, one gait throughout; "
+                      f"{FLAT_M} m level, {LEAD_M} m at half the incline, then the incline; world-x velocity over "
+                      f"{MEASURE_S:g} s from {ON_M} m into it)",
+            "incline_grid_deg": list(INCLINE_GRID_DEG), "gaits": [g.name for g in GAITS], "mappings": tables}
+
+
+LINE_RESULT = RESULTS / "line_follower.json"
+LINE_TERRAINS = ("flat", "sand_paper", "up_slope_10deg")
+LINE_STOP_S = 60.0
+#: The look-ahead and crab-rate gains tried on the quadruped before the defaults were chosen (m, rad/s).
+LINE_GAINS = ((0.3, 0.05), (0.3, 0.2), (0.6, 0.05), (0.6, 0.1), (0.6, 0.2), (1.0, 0.1))
+
+
+def line_walk(gait: int, terrain: str, line: dict[str, object] | None) -> dict[str, float]:
+    """LINE_STOP_S s of one gait, heading held, with the line follower's `line` parameters (None: off): the
+    forward velocity, the final lateral offset and heading, and the largest |y| over the second half (cm, deg)."""
+    held = straight(gait, terrain, True)
+    links = [{"from": str(c.source), "to": str(c.target)} for c in held.connections]
+    links.append({"from": "robot.base_position", "to": "supervisor.position"})
+    scenario = scenario_variant(held, {"components.supervisor.parameters": {**_fixed_gait(gait), **(line or {})},
+                                       "connections": links, "experiment.stop": LINE_STOP_S})
+    samples: list[tuple[float, float, float]] = []
+
+    def watch(master: object) -> bool:
+        if round(master.time_s * 100) % 100 == 0:
+            position = master.get("robot", "base_position")
+            samples.append((master.time_s, float(position[1]), math.degrees(float(master.get("robot", "base_rpy")[2]))))
+        return False
+
+    metrics = run_scenario(resolve(scenario), LINE_STOP_S, log=False, controller=watch).main_metrics
+    late = [abs(y) for t, y, _ in samples if t >= LINE_STOP_S / 2]
+    return {"v_cm_per_s": metrics.forward_velocity_cm_per_s, "final_y_cm": samples[-1][1] * 100,
+            "final_yaw_deg": samples[-1][2], "max_late_y_cm": max(late) * 100, "fell": metrics.fell}
+
+
+def line_follower() -> dict[str, object]:
+    """The line follower against heading hold alone for every gait and LINE_TERRAINS, and the gains tried on the
+    quadruped on flat ground and up the slope."""
+    from components.supervisor.criterion import SupervisorParameters
+
+    d = SupervisorParameters()
+    on = {"line_follow": True}
+    table = {terrain: {gait.name: {"held": line_walk(gait.index, terrain, None),
+                                   "line": line_walk(gait.index, terrain, on)} for gait in GAITS}
+             for terrain in LINE_TERRAINS}
+    gains = {f"{lookahead} m, {gain} rad/s": {terrain: line_walk(1, terrain, {
+        "line_follow": True, "line_lookahead": lookahead, "line_integral_gain": gain})
+        for terrain in ("flat", "up_slope_10deg")} for lookahead, gain in LINE_GAINS}
+    return {"source": "python -m bench.supervisor_comparison --line (the straight-line runs, 60 s, joint mapping)",
+            "defaults": {"line_lookahead_m": d.line_lookahead_m, "line_integral_gain": d.line_integral_gain_per_s},
+            "table": table, "quadruped_gains": gains}
+
+
+def line_markdown(result: dict) -> str:
+    lines = ["| terrain | gait | heading held: v, y at 60 s, max \\|y\\| 30-60 s | line follower: v, y at 60 s, "
+             "max \\|y\\| 30-60 s, heading at 60 s |", "|---|---|---|---|"]
+    for terrain, row in result["table"].items():
+        for gait, cell in row.items():
+            h, f = cell["held"], cell["line"]
+            lines.append(f"| {terrain} | {gait} | {h['v_cm_per_s']:.2f} cm/s, {h['final_y_cm']:+.1f} cm, "
+                         f"{h['max_late_y_cm']:.1f} cm | {f['v_cm_per_s']:.2f} cm/s, {f['final_y_cm']:+.1f} cm, "
+                         f"{f['max_late_y_cm']:.1f} cm, {f['final_yaw_deg']:+.0f} deg |")
+    lines += ["", "| quadruped: look-ahead, crab rate | flat: max \\|y\\| 30-60 s | up 10 deg: max \\|y\\| 30-60 s |",
+              "|---|---|---|"]
+    for name, cells in result["quadruped_gains"].items():
+        lines.append(f"| {name} | {cells['flat']['max_late_y_cm']:.1f} cm | "
+                     f"{cells['up_slope_10deg']['max_late_y_cm']:.1f} cm |")
+    return "\n".join(lines)
+
+
+def mapping_table(mapping: str) -> list[float]:
+    """The committed expected-velocity table of `mapping` (bench/results/supervisor_expected_velocity.json)."""
+    return json.loads(EXPECTED_RESULT.read_text())["mappings"][mapping]["expected_velocity_m_per_s"]
+
+
+def steep_runs(mapping: str) -> dict[str, Scenario]:
+    """Label -> scenario on the steep course with `mapping`: each gait alone (heading held), the supervisor's
+    performance criterion with the mapping's table, and its incline criterion (the wave on ramps)."""
+    runs = {f"{gait.name} only": steep_variant(mapping, _fixed_gait(gait.index)) for gait in GAITS}
+    runs["supervisor, performance criterion"] = steep_variant(
+        mapping, {"criterion": 1, "expected_velocity": mapping_table(mapping)})
+    runs["supervisor, incline criterion (wave on ramps)"] = steep_variant(mapping, {"criterion": 0})
+    for name, values in SENSITIVITY.items():                 # the performance criterion's stall timing
+        for value in values:
+            runs[f"supervisor, performance criterion, {name} {value:g} s"] = steep_variant(
+                mapping, {"criterion": 1, "expected_velocity": mapping_table(mapping), name: value})
+    return runs
+
+
+#: The stall rule's timing around its defaults (4 s, 20 s), on the steep course.
+SENSITIVITY = {"slow_dwell": (2.0, 8.0, 12.0), "slow_retry": (10.0, 40.0)}
+
+
+def steep_course() -> dict[str, object]:
+    """Mapping -> every run of steep_runs walked to the finish line (or STEEP_STOP_S)."""
+    results = {}
+    for mapping in MAPPINGS:
+        results[mapping] = [walk(scenario, label, STEEP_FINISH_X_M, STEEP_STOP_S, CREST_WINDOW_M)
+                            for label, scenario in steep_runs(mapping).items()]
+        for r in results[mapping]:                    # JSON has no NaN: null where the run did not get there
+            for key in ("finish_s", "window_s"):
+                r[key] = None if math.isnan(r[key]) else r[key]
+        for r in results[mapping]:
+            print(mapping, r["label"], r["finish_s"], round(r["distance_m"], 2), r["gait_changes"], flush=True)
+    return {"source": "python -m bench.supervisor_comparison --steep (scenarios/steep_hill_course.toml)",
+            "finish_x_m": STEEP_FINISH_X_M, "stop_s": STEEP_STOP_S, "crest_window_m": list(CREST_WINDOW_M),
+            "mappings": results}
+
+
+README = ROOT / "components" / "supervisor" / "README.md"
+TOP_README = ROOT / "README.md"
+KIND = "supervisor"
+
+
+def expected_markdown(result: dict) -> str:
+    """The expected-velocity table (cm/s) of the committed file, one row per mapping and gait."""
+    grid = result["incline_grid_deg"]
+    lines = ["| mapping | gait | " + " | ".join(f"{g:+g} deg" for g in grid) + " |",
+             "|---|---|" + "---|" * len(grid)]
+    for mapping, table in result["mappings"].items():
+        values = table["expected_velocity_m_per_s"]
+        for k, gait in enumerate(result["gaits"]):
+            row = values[k * len(grid):(k + 1) * len(grid)]
+            lines.append(f"| {mapping} | {gait} | " + " | ".join(f"{v * 100:.2f}" if v > 0 else "0 (never on)"
+                                                              for v in row) + " |")
+    return "\n".join(lines)
+
+
+def steep_markdown(result: dict) -> str:
+    """The steep course's table of the committed file: time to the finish line or distance, per mapping."""
+    lines = [f"| mapping | run | time to x = {result['finish_x_m']:g} m | distance | over the crest "
+             f"(x {result['crest_window_m'][0]:g} -> {result['crest_window_m'][1]:g} m) | energy | gait changes (s) "
+             "| falls |", "|---|---|---|---|---|---|---|---|"]
+    for mapping, runs in result["mappings"].items():
+        for r in runs:
+            finish = f"{r['finish_s']:.1f} s" if r["finish_s"] is not None else f"not in {result['stop_s']:g} s"
+            changes = ", ".join(f"{t:.0f}" for t in r["changes_s"]) or "none"
+            crest = f"{r['window_s']:.1f} s" if r["window_s"] is not None else "-"
+            lines.append(f"| {mapping} | {r['label']} | {finish} | {r['distance_m']:.2f} m | {crest} | "
+                         f"{r['energy_j']:.1f} J | "
+                         f"{changes} | {'yes' if r['fell'] else 'none'} |")
+    return "\n".join(lines)
+
+
+def _run(runs: list[dict], label: str) -> dict:
+    return next(r for r in runs if r["label"] == label)
+
+
+def overview_markdown(steep: dict, hill: dict) -> str:
+    """The top README's sentences on the supervisor, from the committed files."""
+    joint, cartesian = steep["mappings"]["joint"], steep["mappings"]["cartesian"]
+    perf, incline = "supervisor, performance criterion", "supervisor, incline criterion (wave on ramps)"
+    tripod, wave = _run(joint, "tripod only"), _run(joint, "wave only")
+    c_tripod, c_perf = _run(cartesian, "tripod only"), _run(cartesian, perf)
+    tie = _run(cartesian, f"{perf}, slow_dwell 8 s")
+    h_tripod = _run(hill["course"], "tripod only, heading held")
+    h_perf = _run(hill["course"], "supervisor, performance criterion (the joint mapping's table), heading held")
+    h_incline = _run(hill["course"], "supervisor (tripod / wave on ramps / wave after a stall), heading held")
+    return (f"On the steep course with the paper's joint mapping the supervised run reaches x = "
+            f"{steep['finish_x_m']:g} m in {_run(joint, perf)['finish_s']:.1f} s, before every gait alone (the wave "
+            f"{wave['finish_s']:.1f} s; the tripod {tripod['finish_s']:.1f} s, {tripod['window_s']:.0f} s of it "
+            f"over the crest; the quadruped never gets up the 28 deg ramp) and before the pitch-threshold criterion "
+            f"({_run(joint, incline)['finish_s']:.1f} s). With the Cartesian mapping the tripod is the fastest gait "
+            f"on every incline and finishes alone in {c_tripod['finish_s']:.1f} s ({c_tripod['window_s']:.0f} s "
+            f"over the crest): the default stall timing takes its pause there for a stall and finishes in "
+            f"{c_perf['finish_s']:.1f} s, slow_dwell 8 s ties it ({tie['finish_s']:.1f} s), and no switch can gain. "
+            f"On the gentler hill course (mu 0.5, 10 deg ramps) the tripod alone takes {h_tripod['finish_s']:.1f} s, "
+            f"the performance criterion keeps it ({h_perf['finish_s']:.1f} s) and the pitch-threshold criterion, "
+            f"the wave on the ramps, {h_incline['finish_s']:.1f} s.")
+
+
+def write_tables() -> None:
+    """The supervisor README's generated blocks from the committed files."""
+    from components import doc_blocks
+
+    text = doc_blocks.replace(README.read_text(), KIND, "expected",
+                              expected_markdown(json.loads(EXPECTED_RESULT.read_text())))
+    text = doc_blocks.replace(text, KIND, "steep", steep_markdown(json.loads(STEEP_RESULT.read_text())))
+    hill = json.loads(HILL_RESULT.read_text())
+    text = doc_blocks.replace(text, KIND, "hill", markdown(hill["course"], hill["straight"]))
+    text = doc_blocks.replace(text, KIND, "line", line_markdown(json.loads(LINE_RESULT.read_text())))
+    README.write_text(text)
+    steep = json.loads(STEEP_RESULT.read_text())
+    TOP_README.write_text(doc_blocks.replace(TOP_README.read_text(), KIND, "overview", overview_markdown(steep, hill)))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--json", type=Path)
+    parser.add_argument("--json", type=Path, default=HILL_RESULT, help=f"default {HILL_RESULT.relative_to(ROOT)}")
+    parser.add_argument("--expected", action="store_true", help="measure the supervisor's expected-velocity table")
+    parser.add_argument("--steep", action="store_true", help="the steep hill course, both mappings")
+    parser.add_argument("--line", action="store_true", help="the line follower against heading hold alone")
+    parser.add_argument("--tables", action="store_true", help="rewrite the README's blocks from the committed files")
     args = parser.parse_args()
+    if args.line:
+        LINE_RESULT.write_text(json.dumps(line_follower(), indent=1) + "\n")
+    if args.expected:
+        EXPECTED_RESULT.write_text(json.dumps(expected_velocity_table(), indent=1) + "\n")
+    if args.steep:
+        STEEP_RESULT.write_text(json.dumps(steep_course(), indent=1, default=float) + "\n")
+    if args.expected or args.steep or args.line or args.tables:
+        write_tables()
+        return
     course = [walk(scenario, label) for label, scenario in course_runs().items()]
+    for r in course:                                  # JSON has no NaN: null where the run did not finish
+        r["finish_s"] = None if math.isnan(r["finish_s"]) else r["finish_s"]
     straight = straight_line()
     print(markdown(course, straight))
-    if args.json:
-        args.json.write_text(json.dumps({"course": course, "straight": straight}, indent=1, default=float))
+    args.json.write_text(json.dumps({"source": "python -m bench.supervisor_comparison", "course": course,
+                                     "straight": straight}, indent=1) + "\n")
+    if args.json == HILL_RESULT:
+        write_tables()
 
 
 if __name__ == "__main__":

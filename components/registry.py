@@ -70,7 +70,8 @@ def _robot() -> Component:
 def _supervisor() -> Component:
     from components.supervisor import fmu, plots, verification
 
-    return Component("supervisor", fmu.spec, verification.all_checks, channels=fmu.CHANNELS, plots=plots.plots)
+    return Component("supervisor", fmu.spec, verification.all_checks, channels=fmu.CHANNELS, plots=plots.plots,
+                     optional_inputs=("position",))
 
 
 def _leg_mapping() -> Component:

@@ -10,7 +10,19 @@ and yaw (rad):
         EASY  -> SLOW    when v_f < slow_velocity for slow_dwell s on level ground (a stall)
         SLOW  -> EASY    after slow_retry s (a slower gait cannot show that the ground got easier: probe)
     gait = easy_gait, climb_gait or slow_gait by mode
-    heading hold: e += (1 - exp(-dt / tau_yaw)) wrap(wrap(yaw - heading_target) - e)   (filtered, on the circle),
+    (criterion = 0, "incline": the rule above; criterion = 1, "performance", the default: below)
+    performance: incline = -p_f (uphill positive), E_g = the gait's expected velocity at that incline (linear in
+        incline_grid, clamped at its ends; expected_velocity holds 5 values per gait, measured on course), and
+        after min_dwell s on the current gait g:
+        a stall      when v_f < stall_fraction E_g for slow_dwell s (on any slope): g is marked failed for
+                     slow_retry s and the best unmarked gait by E takes over
+        a better one when the best unmarked gait b has E_b > (1 + switch_margin) E_g
+        a gait with E = 0 at the incline is never chosen there; mode 3 while no gait is marked, 4 while one is
+    line follower (line_follow): d = -x sin(heading_target) + (y - line_offset) cos(heading_target) (left of the
+                  line through (0, line_offset) along heading_target), c += k_c (d / L) dt (|c| <= MAX_CRAB_RAD: the
+                  crab angle learnt), the heading to hold psi = heading_target - atan(d / L) - c (L the look-ahead)
+    heading hold: e += (1 - exp(-dt / tau_yaw)) wrap(wrap(yaw - psi) - e)   (filtered, on the circle; psi =
+                  heading_target without the line follower),
                   I += e dt (clamped so that |Ki I| <= steer_limit),
                   steer = clamp(-(Kp e + Ki I), +-steer_limit)          (positive steer turns left)
 """
@@ -18,10 +30,22 @@ and yaw (rad):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-EASY, CLIMB, SLOW = 0, 1, 2
-MODE_NAMES = ("easy", "climb", "slow")
+EASY, CLIMB, SLOW, EXPECTED, FALLBACK = 0, 1, 2, 3, 4
+MODE_NAMES = ("easy", "climb", "slow", "expected", "fallback")
+INCLINE, PERFORMANCE = 0, 1                #: the two criteria
+N_GAITS, N_INCLINES = 3, 5
+MAX_CRAB_RAD = math.pi / 4                 #: the line follower's crab-angle estimate is held within +-45 deg
+#: Inclines of the expected-velocity table (deg, uphill positive).
+INCLINE_GRID_DEG = (-28.0, -14.0, 0.0, 14.0, 28.0)
+#: Expected forward velocity (world x, m/s) per gait (tripod, quadruped, wave) at INCLINE_GRID_DEG, at the CPG's
+#: default command with the joint mapping, heading held, mu 1.0, measured on course (`python -m
+#: bench.supervisor_comparison --expected`; bench/results/supervisor_expected_velocity.json; a test holds these to
+#: it). 0 where the gait never got onto the incline.
+EXPECTED_VELOCITY_M_PER_S = (0.0649, 0.0823, 0.0755, 0.0454, 0.0176,
+                             0.0687, 0.06, 0.053, 0.0367, 0.0,
+                             0.0567, 0.0538, 0.0533, 0.0426, 0.0178)
 
 
 @dataclass(frozen=True)
@@ -45,6 +69,15 @@ class SupervisorParameters:
     steer_gain_per_rad: float = 1.0           #: with 0.3-0.55 rad/s of yaw rate per unit steer: 2-3 s to correct
     steer_integral_gain_per_rad_s: float = 0.2
     steer_limit: float = 0.3
+    criterion: int = PERFORMANCE
+    incline_grid_rad: tuple[float, ...] = tuple(math.radians(d) for d in INCLINE_GRID_DEG)
+    expected_velocity_m_per_s: tuple[float, ...] = EXPECTED_VELOCITY_M_PER_S
+    stall_fraction: float = 0.25              #: walking measures >= 0.55 of the table, a hang on a crest <= 0.01
+    switch_margin: float = 0.1                #: the table's differences within 10 % are not worth a transition
+    line_follow: bool = False
+    line_offset_m: float = 0.0
+    line_lookahead_m: float = 0.6             #: measured on the crabbing quadruped (README, "Line follower")
+    line_integral_gain_per_s: float = 0.1     #: measured with it: 0.05-0.2 hold it within 5-19 cm
 
 
 @dataclass
@@ -56,6 +89,10 @@ class SupervisorState:
     slow_s: float = 0.0
     heading_integral: float = 0.0
     filtered_heading_error: float = 0.0
+    gait: int = -1                           #: the performance criterion's gait (-1: not chosen yet)
+    failed_s: list[float] = field(default_factory=lambda: [0.0] * N_GAITS)   #: time left on each gait's mark
+    crab_rad: float = 0.0                    #: the line follower's crab-angle estimate
+    cross_track_m: float = 0.0               #: the line follower's distance left of the line
 
 
 @dataclass(frozen=True)
@@ -85,21 +122,86 @@ def next_mode(state: SupervisorState, p: SupervisorParameters) -> int:
     return state.mode
 
 
+def expected_velocity(p: SupervisorParameters, gait: int, incline_rad: float) -> float:
+    """The table's velocity (m/s) of `gait` at `incline_rad`: linear between the grid's points, clamped at its ends
+    (model.c's expected_velocity, the same arithmetic)."""
+    grid, table = p.incline_grid_rad, p.expected_velocity_m_per_s[gait * N_INCLINES:(gait + 1) * N_INCLINES]
+    if incline_rad <= grid[0]:
+        return table[0]
+    for k in range(1, N_INCLINES):
+        if incline_rad <= grid[k]:
+            w = (incline_rad - grid[k - 1]) / (grid[k] - grid[k - 1])
+            return table[k - 1] + w * (table[k] - table[k - 1])
+    return table[-1]
+
+
+def best_gait(expected: list[float], allowed: list[bool], fallback: int) -> int:
+    """The allowed gait of the highest expected velocity above 0 (the first on a tie), else `fallback`."""
+    best = -1
+    for g in range(N_GAITS):
+        if allowed[g] and expected[g] > 0.0 and (best < 0 or expected[g] > expected[best]):
+            best = g
+    return fallback if best < 0 else best
+
+
+def performance_step(state: SupervisorState, p: SupervisorParameters, dt_s: float) -> None:
+    """The performance criterion's decision for this step (after the filters; changes `state`)."""
+    incline = -state.filtered_pitch
+    expected = [expected_velocity(p, g, incline) for g in range(N_GAITS)]
+    state.failed_s = [max(0.0, f - dt_s) for f in state.failed_s]
+    if state.gait < 0:                      # the FMU chooses it at initialisation, on level ground
+        state.gait = best_gait([expected_velocity(p, g, 0.0) for g in range(N_GAITS)], [True] * N_GAITS, 0)
+    if state.in_mode_s < p.min_dwell_s:
+        state.slow_s = 0.0
+        return
+    under = state.filtered_velocity < p.stall_fraction * expected[state.gait]
+    state.slow_s = state.slow_s + dt_s if under else 0.0
+    unmarked = [f <= 0.0 for f in state.failed_s]
+    if state.slow_s >= p.slow_dwell_s:
+        state.failed_s[state.gait] = p.slow_retry_s
+        others = [unmarked[g] and g != state.gait for g in range(N_GAITS)]
+        chosen = best_gait(expected, others, state.gait)
+    else:
+        chosen = best_gait(expected, unmarked, state.gait)
+        if expected[chosen] <= (1.0 + p.switch_margin) * expected[state.gait]:
+            chosen = state.gait
+    if chosen != state.gait:
+        state.gait, state.in_mode_s, state.slow_s = chosen, 0.0, 0.0
+
+
+def heading_to_hold(state: SupervisorState, p: SupervisorParameters, position_m: tuple[float, float, float],
+                    dt_s: float) -> float:
+    """The heading the hold steers to: heading_target, or with the line follower that corrected for the distance
+    from the line and the crab angle learnt (changes `state`)."""
+    if not p.line_follow:
+        return p.heading_target_rad
+    along = p.heading_target_rad
+    state.cross_track_m = -position_m[0] * math.sin(along) + (position_m[1] - p.line_offset_m) * math.cos(along)
+    ratio = state.cross_track_m / p.line_lookahead_m
+    state.crab_rad = min(max(state.crab_rad + p.line_integral_gain_per_s * ratio * dt_s, -MAX_CRAB_RAD), MAX_CRAB_RAD)
+    return along - math.atan(ratio) - state.crab_rad
+
+
 def step(state: SupervisorState, p: SupervisorParameters, velocity_m_per_s: float,
-         rpy_rad: tuple[float, float, float], dt_s: float) -> SupervisorOutput:
+         rpy_rad: tuple[float, float, float], dt_s: float,
+         position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> SupervisorOutput:
     """Advance the supervisor by one communication step (changes `state`)."""
     state.filtered_velocity += (1 - math.exp(-dt_s / p.velocity_time_constant_s)) * (
         velocity_m_per_s - state.filtered_velocity)
     state.filtered_pitch += (1 - math.exp(-dt_s / p.pitch_time_constant_s)) * (rpy_rad[1] - state.filtered_pitch)
     state.in_mode_s += dt_s
-    level = abs(state.filtered_pitch) < p.climb_pitch_off_rad
-    state.slow_s = state.slow_s + dt_s if (state.filtered_velocity < p.slow_velocity_m_per_s and level) else 0.0
-    mode = next_mode(state, p)
-    if mode != state.mode:
-        state.mode, state.in_mode_s, state.slow_s = mode, 0.0, 0.0
+    if p.criterion == PERFORMANCE:
+        performance_step(state, p, dt_s)
+        state.mode = FALLBACK if any(f > 0.0 for f in state.failed_s) else EXPECTED
+    else:
+        level = abs(state.filtered_pitch) < p.climb_pitch_off_rad
+        state.slow_s = state.slow_s + dt_s if (state.filtered_velocity < p.slow_velocity_m_per_s and level) else 0.0
+        mode = next_mode(state, p)
+        if mode != state.mode:
+            state.mode, state.in_mode_s, state.slow_s = mode, 0.0, 0.0
     steer = 0.0
     if p.heading_hold:
-        raw = wrap(rpy_rad[2] - p.heading_target_rad)
+        raw = wrap(rpy_rad[2] - heading_to_hold(state, p, position_m, dt_s))
         state.filtered_heading_error = wrap(state.filtered_heading_error + (1 - math.exp(-dt_s / p.yaw_time_constant_s))
                                             * wrap(raw - state.filtered_heading_error))
         error = state.filtered_heading_error
@@ -107,5 +209,5 @@ def step(state: SupervisorState, p: SupervisorParameters, velocity_m_per_s: floa
         state.heading_integral = min(max(state.heading_integral + error * dt_s, -limit), limit)
         steer = -(p.steer_gain_per_rad * error + p.steer_integral_gain_per_rad_s * state.heading_integral)
         steer = min(max(steer, -p.steer_limit), p.steer_limit)
-    gait = (p.easy_gait, p.climb_gait, p.slow_gait)[state.mode]
+    gait = state.gait if p.criterion == PERFORMANCE else (p.easy_gait, p.climb_gait, p.slow_gait)[state.mode]
     return SupervisorOutput(gait, steer, state.mode)

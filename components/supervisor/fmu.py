@@ -8,7 +8,7 @@ from pathlib import Path
 from components.fmi3.build import BuildResult, ModelSpec, build_fmu
 from components.fmi3.model_description import DefaultExperiment
 from components.fmi3.variables import Variable
-from components.supervisor.criterion import SupervisorParameters
+from components.supervisor.criterion import N_GAITS, N_INCLINES, SupervisorParameters
 
 HERE = Path(__file__).parent
 DEFAULTS = SupervisorParameters()
@@ -29,6 +29,8 @@ def variables() -> tuple[Variable, ...]:
                  unit="m/s", start=0.0),
         Variable("rpy", "Float64", "input", "continuous", "the robot's roll, pitch, yaw", unit="rad",
                  start=(0.0, 0.0, 0.0), shape=(3,)),
+        Variable("position", "Float64", "input", "continuous", "the robot's base position (the line follower's x, y)",
+                 unit="m", start=(0.0, 0.0, 0.0), shape=(3,)),
         parameter("velocity_time_constant", "low-pass time constant of the velocity", d.velocity_time_constant_s,
                   "s"),
         parameter("pitch_time_constant", "low-pass time constant of the pitch", d.pitch_time_constant_s, "s"),
@@ -53,26 +55,49 @@ def variables() -> tuple[Variable, ...]:
         parameter("steer_integral_gain", "steer per rad s of integrated heading error",
                   d.steer_integral_gain_per_rad_s, "1/(rad.s)"),
         parameter("steer_limit", "largest |steer| (the CPG takes +-0.5)", d.steer_limit),
+        Variable("criterion", "Int32", "parameter", "tunable", "0 incline (pitch thresholds), 1 performance (expected "
+                 "velocity and stall)", start=d.criterion, min=0, max=1),
+        Variable("incline_grid", "Float64", "parameter", "tunable", "inclines of the expected-velocity table "
+                 "(uphill positive, increasing)", unit="rad", start=d.incline_grid_rad, shape=(N_INCLINES,)),
+        Variable("expected_velocity", "Float64", "parameter", "tunable", "expected forward velocity per gait "
+                 "(tripod, quadruped, wave; 5 each) at incline_grid; 0: never chosen there", unit="m/s",
+                 start=d.expected_velocity_m_per_s, shape=(N_GAITS * N_INCLINES,), min=0.0),
+        parameter("stall_fraction", "a gait below this fraction of its expected velocity for slow_dwell s is "
+                  "stalled", d.stall_fraction),
+        parameter("switch_margin", "a gait expected this fraction faster than the current one takes over",
+                  d.switch_margin),
+        Variable("line_follow", "Boolean", "parameter", "tunable", "hold the line through (0, line_offset) along "
+                 "heading_target, not only the heading", start=d.line_follow),
+        parameter("line_offset", "the line's y at x = 0", d.line_offset_m, "m", low=-1e3),
+        parameter("line_lookahead", "look-ahead distance: the heading aims atan(offset / lookahead) back to the line",
+                  d.line_lookahead_m, "m"),
+        parameter("line_integral_gain", "rate of the crab-angle estimate per unit offset / lookahead",
+                  d.line_integral_gain_per_s, "rad/s"),
         Variable("gait", "Int32", "output", "discrete", "the gait for the CPG (0 tripod, 1 quadruped, 2 wave)",
                  min=0, max=2),
         Variable("steer", "Float64", "output", "continuous", "the CPG's steering input (positive turns left)"),
-        Variable("mode", "Int32", "output", "discrete", "0 easy ground, 1 incline, 2 stalled"),
+        Variable("mode", "Int32", "output", "discrete", "incline criterion: 0 easy ground, 1 incline, 2 "
+                 "stalled; performance: 3 the table's choice, 4 a gait marked after a stall"),
         Variable("filtered_velocity", "Float64", "output", "continuous", "the low-passed velocity", unit="m/s"),
         Variable("filtered_pitch", "Float64", "output", "continuous", "the low-passed pitch", unit="rad"),
+        Variable("cross_track", "Float64", "output", "continuous", "the line follower's distance left of its line",
+                 unit="m"),
     )
 
 
 #: Log channel groups (registry): group -> (field, FMU variable).
 CHANNELS: dict[str, tuple[tuple[str, str], ...]] = {
     "supervisor": (("gait", "gait"), ("mode", "mode"), ("steer", "steer"), ("velocity", "velocity"),
-                   ("filtered_velocity", "filtered_velocity"), ("rpy", "rpy"), ("filtered_pitch", "filtered_pitch")),
+                   ("filtered_velocity", "filtered_velocity"), ("rpy", "rpy"), ("filtered_pitch", "filtered_pitch"),
+                   ("cross_track", "cross_track")),
 }
 
 
 def spec() -> ModelSpec:
     return ModelSpec(
         identifier="supervisor",
-        description="Gait supervisor: velocity and incline criterion with hysteresis and dwell, heading hold",
+        description="Gait supervisor: performance (expected velocity, stall) or incline criterion, hysteresis and "
+                    "dwell, heading hold and line follower",
         variables=variables(),
         sources=(HERE / "model.c", HERE / "model_internal.h"),
         experiment=DefaultExperiment(0.0, 60.0, 0.01),

@@ -74,7 +74,8 @@ def test_shipped_scenarios_resolve_without_warnings(path, cpg_fmu_path, robot_fm
     system = resolve(load_scenario(path))
     assert system.warnings == ()
     expected = ({"cpg", "robot"} | ({"supervisor"} if "supervised" in path.stem else set())
-                | ({"leg_mapping"} if "cartesian" in path.stem else set()))
+                | ({"leg_mapping"} if "cartesian" in path.stem else set())
+                | ({"supervisor", "leg_mapping"} if path.stem.startswith("steep_hill_course") else set()))
     assert {c.model_identifier for c in system.components} == expected
 
 

@@ -22,7 +22,7 @@ def supervisor_fmu_path():
 
 
 def test_the_fmu_computes_the_criterion(supervisor_fmu_path):
-    inputs = synthetic_inputs(60.0)
+    inputs = synthetic_inputs(120.0)                   # its stall is at 70-90 s
     np.testing.assert_allclose(fmu_run(supervisor_fmu_path, inputs), reference_run(inputs, SupervisorParameters()),
                                rtol=0, atol=1e-12)
 
@@ -112,5 +112,7 @@ def test_the_fmu_takes_every_branch_as_its_twin_does_with_distinct_parameters(su
     slow_dwell and min_dwell, the pitch and yaw time constants), so a branch reading the wrong one passed."""
     from components.supervisor.verification import check_branches
 
-    (check,) = check_branches(supervisor_fmu_path)
-    assert check.passed, check.value
+    checks = list(check_branches(supervisor_fmu_path))
+    assert [c.name.split(":")[0] for c in checks] == [checks[0].name.split(":")[0], "performance criterion"]
+    for check in checks:                                # the incline criterion's, then the performance one's
+        assert check.passed, (check.name, check.value)

@@ -6,8 +6,20 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
-from components.supervisor.criterion import CLIMB, EASY, SupervisorParameters, SupervisorState, step
+from components.supervisor.criterion import (
+    CLIMB,
+    EASY,
+    EXPECTED,
+    FALLBACK,
+    INCLINE,
+    INCLINE_GRID_DEG,
+    SupervisorParameters,
+    SupervisorState,
+    expected_velocity,
+    step,
+)
 from cosim.master import step_order
 from cosim.scenario import load_scenario
 from tests.helpers import ROOT
@@ -16,7 +28,7 @@ HILL = ROOT / "scenarios" / "hill_course_supervised.toml"
 
 
 def test_an_incline_needs_the_dwell_and_the_hysteresis_to_switch():
-    p = SupervisorParameters()
+    p = SupervisorParameters(criterion=INCLINE)
     state = SupervisorState()
     gaits = [step(state, p, 0.08, (0.0, -math.radians(8.0), 0.0), 0.01).gait for _ in range(300)]
     assert set(gaits) == {p.easy_gait}                        # 3 s < min_dwell: still the easy gait
@@ -54,3 +66,180 @@ def test_the_heading_integral_stays_within_its_clamp_and_the_steer_recovers():
     assert (steer[held] < 0).all()                           # yaw 1 rad left of the target: steer right
     flipped = np.flatnonzero((t > 140) & (steer > 0))
     assert flipped.size and t[flipped[0]] - 140 < 3.0
+
+
+def _walk(state: SupervisorState, p: SupervisorParameters, seconds: float, velocity: float, incline_deg: float) -> list:
+    """(gait, mode) after each 10 ms step of a walk at `velocity` (m/s) on `incline_deg` (uphill positive)."""
+    return [(out.gait, out.mode) for out in (step(state, p, velocity, (0.0, -math.radians(incline_deg), 0.0), 0.01)
+                                            for _ in range(round(seconds / 0.01)))]
+
+
+def test_the_performance_criterion_keeps_a_gait_that_walks_as_its_table_says():
+    """At the defaults (the joint mapping's table) the tripod is the best gait on the level, uphill to 14 deg and
+    downhill to 28 deg (the quadruped's 6.87 cm/s there is within the 10 % margin of the tripod's 6.49): walking at
+    60 % of its expectation, no change and no mark."""
+    p, state = SupervisorParameters(), SupervisorState()
+    for incline in (0.0, 14.0, 0.0, -28.0):
+        speed = 0.6 * expected_velocity(p, 0, math.radians(incline))
+        assert set(_walk(state, p, 20.0, speed, incline)) == {(0, EXPECTED)}
+
+
+def test_a_stall_on_a_slope_hands_over_and_the_mark_runs_out():
+    """Stalled 20 deg uphill (the incline rule's stall detector is gated off there), the tripod is marked once it
+    has been min_dwell on its gait and below stall_fraction of its table for slow_dwell; the best unmarked gait by
+    the table takes over (the wave: 3.2 cm/s expected against the quadruped's 2.1); after slow_retry the mark runs
+    out, the wave stays while the tripod is within the margin (3.35 cm/s at 20 deg) and hands back on the level."""
+    p, state = SupervisorParameters(), SupervisorState()
+    rows = _walk(state, p, 10.0, 0.001, 20.0)
+    changes = [(k + 1) * 0.01 for k in range(len(rows) - 1) if rows[k][0] != rows[k + 1][0]]
+    assert rows[0] == (0, EXPECTED) and rows[-1][0] == 2
+    first = changes[0]
+    assert p.min_dwell_s + p.slow_dwell_s - 0.02 <= first <= p.min_dwell_s + p.slow_dwell_s + 0.02
+    assert rows[round(first / 0.01)] == (2, FALLBACK)
+    marked = next(k for k, row in enumerate(rows) if row[1] == FALLBACK)
+    assert rows[marked - 1] == (0, EXPECTED) and rows[marked] == (2, FALLBACK)   # marked and handed over at once
+    rows = _walk(state, p, 30.0, 0.03, 20.0)               # the wave walks (3 cm/s): no stall of its own
+    assert {g for g, _ in rows} == {2}                     # at 20 deg the tripod's 3.35 is within the margin
+    unmarked = next(k for k, row in enumerate(rows) if row[1] == EXPECTED) * 0.01 + 10.0
+    assert abs(unmarked - (first + p.slow_retry_s)) < 0.05
+    rows = _walk(state, p, 10.0, 0.05, 0.0)                # on the level the tripod is 42 % faster: back to it
+    assert rows[-1] == (0, EXPECTED)
+
+
+def test_the_switch_margin_decides():
+    """A table where the quadruped is 5 % faster than the tripod at 14 deg and 15 % faster at 28 deg (margin 10 %):
+    the tripod stays at 14 deg and hands over at 28 deg; the wave (0 everywhere) is never chosen."""
+    table = (0.05, 0.05, 0.08, 0.05, 0.05,
+             0.0575, 0.0525, 0.04, 0.0525, 0.0575,
+             0.0, 0.0, 0.0, 0.0, 0.0)
+    assert INCLINE_GRID_DEG == (-28.0, -14.0, 0.0, 14.0, 28.0)
+    p, state = SupervisorParameters(expected_velocity_m_per_s=table), SupervisorState()
+    assert {g for g, _ in _walk(state, p, 30.0, 0.05, 14.0)} == {0}
+    assert _walk(state, p, 30.0, 0.05, 28.0)[-1] == (1, EXPECTED)
+
+
+def test_the_default_table_is_the_committed_measurement():
+    """criterion.py's defaults are bench/results/supervisor_expected_velocity.json's joint-mapping row (and its
+    grid); the steep supervised scenario with the Cartesian mapping takes that file's other row (the bench)."""
+    import json
+
+    measured = json.loads((ROOT / "bench" / "results" / "supervisor_expected_velocity.json").read_text())
+    assert tuple(measured["incline_grid_deg"]) == INCLINE_GRID_DEG
+    assert SupervisorParameters().expected_velocity_m_per_s == tuple(
+        measured["mappings"]["joint"]["expected_velocity_m_per_s"])
+
+
+def _steep() -> dict:
+    import json
+
+    return json.loads((ROOT / "bench" / "results" / "steep_hill_course.json").read_text())
+
+
+def _finish(runs: list[dict], label: str) -> float:
+    time = next(r for r in runs if r["label"] == label)["finish_s"]
+    return math.inf if time is None else time
+
+
+def test_the_supervisor_readme_tables_are_the_committed_results():
+    import json
+
+    from bench import supervisor_comparison as bench
+    from components import doc_blocks
+
+    expected = json.loads(bench.EXPECTED_RESULT.read_text())
+    hill = json.loads(bench.HILL_RESULT.read_text())
+    for marker, content in (("expected", bench.expected_markdown(expected)), ("steep", bench.steep_markdown(_steep())),
+                            ("hill", bench.markdown(hill["course"], hill["straight"]))):
+        block = doc_blocks.block(bench.README, bench.KIND, marker)
+        assert block is not None and block.strip() == content.strip(), \
+            f"supervisor README's {marker} block: run python -m bench.supervisor_comparison --tables"
+    overview = doc_blocks.block(bench.TOP_README, bench.KIND, "overview")
+    assert overview is not None and overview.strip() == bench.overview_markdown(_steep(), hill).strip(), \
+        "README.md's supervisor overview: run python -m bench.supervisor_comparison --tables"
+
+
+def test_the_steep_course_reading_holds():
+    """The supervisor README's reading of the steep course: with the joint mapping the performance criterion
+    finishes before every gait alone (and the incline criterion), at every stall timing tried; with the Cartesian
+    mapping the tripod alone is first, the default timing loses to it and slow_dwell >= 8 s ties it; the joint
+    tripod spends more than twice the Cartesian one's time over the crest; the table ranks the tripod first on
+    every incline (so only the stall rule can change a gait)."""
+    from bench.supervisor_comparison import mapping_table
+
+    joint, cartesian = _steep()["mappings"]["joint"], _steep()["mappings"]["cartesian"]
+    alone = [f"{g} only" for g in ("tripod", "quadruped", "wave")]
+    best_alone = min(_finish(joint, label) for label in alone)
+    supervised = [r["label"] for r in joint if r["label"].startswith("supervisor, performance")]
+    assert len(supervised) == 6
+    assert all(_finish(joint, label) < best_alone for label in supervised)
+    assert _finish(joint, "supervisor, performance criterion") < _finish(
+        joint, "supervisor, incline criterion (wave on ramps)")
+    tripod = _finish(cartesian, "tripod only")
+    assert all(tripod < _finish(cartesian, label) for label in alone[1:])
+    assert _finish(cartesian, "supervisor, performance criterion") > tripod
+    for dwell in (8, 12):
+        assert _finish(cartesian, f"supervisor, performance criterion, slow_dwell {dwell} s") == pytest.approx(tripod)
+    for runs in (joint, cartesian):                        # never up the 28 deg ramp (it ends at x = 2.2 m)
+        for label in ("quadruped only", "supervisor, incline criterion (wave on ramps)" if runs is cartesian
+                      else "quadruped only"):
+            run = next(r for r in runs if r["label"] == label)
+            assert run["finish_s"] is None and run["distance_m"] < 2.2, label
+    assert next(r for r in joint if r["label"] == "supervisor, performance criterion")["gaits_after"] == \
+        ["quadruped", "tripod"]                            # over the crest on the quadruped, back to the tripod
+    crest = {m: next(r for r in runs if r["label"] == "tripod only")["window_s"]
+             for m, runs in (("joint", joint), ("cartesian", cartesian))}
+    assert crest["joint"] > 2 * crest["cartesian"]
+    for mapping in ("joint", "cartesian"):
+        table = mapping_table(mapping)
+        for k in range(len(INCLINE_GRID_DEG)):
+            others = max(table[5 + k], table[10 + k])
+            assert table[k] >= others / 1.1, (mapping, INCLINE_GRID_DEG[k])      # within the switch margin
+
+
+def test_the_line_follower_brings_a_crabbing_walker_onto_its_line():
+    """A kinematic walker that crabs 30 deg to the left of its heading at 5 cm/s, its yaw rate 0.3 rad/s per unit
+    of steer (the quadruped's measured 17 deg/s), starting 20 cm left of the line: with the heading held alone it
+    drifts off for ever (the path runs 30 deg off the line); with the line follower it ends on the line (within
+    1 cm) with its body turned 30 deg into the crab, the crab estimate learnt."""
+    crab, speed, rate = math.radians(30.0), 0.05, 0.3
+
+    def walk(line_follow: bool) -> tuple[float, float, float]:
+        p = SupervisorParameters(line_follow=line_follow)
+        state, x, y, yaw = SupervisorState(), 0.0, 0.2, 0.0
+        for _ in range(20000):                                # 200 s at 10 ms
+            out = step(state, p, speed, (0.0, 0.0, yaw), 0.01, (x, y, 0.0))
+            yaw += rate * out.steer * 0.01
+            x += speed * math.cos(yaw + crab) * 0.01
+            y += speed * math.sin(yaw + crab) * 0.01
+        return y, yaw, state.crab_rad
+
+    y_held, yaw_held, _ = walk(False)
+    assert y_held > 4.0 and abs(yaw_held) < math.radians(2.0)    # heading exact, path 30 deg off
+    y, yaw, learnt = walk(True)
+    assert abs(y) < 0.01
+    assert math.degrees(yaw) == pytest.approx(-30.0, abs=1.0) and math.degrees(learnt) == pytest.approx(30.0, abs=1.0)
+
+
+def test_the_line_follower_reading_holds():
+    """The supervisor README's reading of bench/results/line_follower.json: the default gains have the smallest
+    worst-terrain offset of those tried; the quadruped, metres off with its heading held, stays within 5 cm on
+    the level terrains and 11 cm up the slope with the line follower, turned into its crab; the tripod and wave
+    move by under 2 cm either way."""
+    import json
+
+    from bench.supervisor_comparison import LINE_RESULT
+
+    result = json.loads(LINE_RESULT.read_text())
+    worst = {name: max(c["max_late_y_cm"] for c in cells.values()) for name, cells in result["quadruped_gains"].items()}
+    d = result["defaults"]
+    assert min(worst, key=worst.get) == f"{d['line_lookahead_m']} m, {d['line_integral_gain']} rad/s"
+    p = SupervisorParameters()
+    assert (p.line_lookahead_m, p.line_integral_gain_per_s) == (d["line_lookahead_m"], d["line_integral_gain"])
+    for terrain, limit in (("flat", 5.0), ("sand_paper", 5.0), ("up_slope_10deg", 11.0)):
+        quadruped = result["table"][terrain]["quadruped"]
+        assert quadruped["held"]["max_late_y_cm"] > 80.0 and quadruped["line"]["max_late_y_cm"] < limit, terrain
+        for gait in ("tripod", "wave"):
+            cell = result["table"][terrain][gait]
+            assert cell["held"]["max_late_y_cm"] < 2.0 and cell["line"]["max_late_y_cm"] < 2.0, (terrain, gait)
+    for terrain in ("flat", "sand_paper"):
+        assert -35.0 < result["table"][terrain]["quadruped"]["line"]["final_yaw_deg"] < -25.0
