@@ -14,9 +14,10 @@ training episodes within a few steps (the sands: the torque event), 30 episodes 
 - `cma_es`: no learning: CMA-ES (`cma`) over fixed actions, each candidate one training episode paid its return;
   the greedy episode runs the distribution's mean (`xfavorite`, in the action box).
 
-One ablation, run only when named (`ABLATIONS`): `ours_costs_at_events`, our DDPG paid the reward as it was before
+Ablations, run only when named (`ABLATIONS`): `ours_costs_at_events`, our DDPG paid the reward as it was before
 the learning-rigor issue (Table 6's speed and torque costs at Table 7's thresholds, so they act only on the step
-an episode ends; torque weight 1; no yaw in the orientation cost): the measured effect of costs that act.
+an episode ends; torque weight 1; no yaw in the orientation cost): the measured effect of costs that act; and
+`HYPERPARAMETER_VARIANTS`, our DDPG with one of SB3's defaults each.
 
 What is not identical between them, measured by review: stable-baselines3 makes its first update after 201 steps,
 ours after 200 (one update fewer at each block's end); the seed's training resets are drawn from `seed` for SB3
@@ -41,8 +42,20 @@ import numpy as np
 from bench.learning_tasks import Task
 
 LEARNERS = ("ours", "sb3_ddpg_matched", "sb3_ddpg_default", "sb3_td3_matched", "sb3_sac", "cma_es")
+#: Our DDPG with one of stable-baselines3's DDPG defaults in place of ours, one at a time (the hyperparameter
+#: study: which difference lets SB3's defaults beat our settings on sand paper), as scenario edits. SB3 2.9's
+#: DDPG defaults: learning rate 1e-3 for actor and critic (ours: actor 1e-4), 400-300 networks (64-64), batch 256
+#: (128), 100 random steps (200); its documented example adds Gaussian noise 0.1 (ours 0.2). The rest (tau,
+#: gamma, buffer, one update per step) is the same in both.
+HYPERPARAMETER_VARIANTS: dict[str, dict[str, object]] = {
+    "ours_actor_lr_1e-3": {"learning.ddpg.actor_lr": 1e-3},
+    "ours_hidden_400_300": {"learning.ddpg.hidden": [400, 300]},
+    "ours_batch_256": {"learning.ddpg.batch_size": 256},
+    "ours_starts_100": {"learning.ddpg.learning_starts": 100},
+    "ours_noise_0.1": {"learning.ddpg.exploration_noise": 0.1},
+}
 #: Variants of a learner that answer one question each; run only when named.
-ABLATIONS = ("ours_costs_at_events",)
+ABLATIONS = ("ours_costs_at_events", *HYPERPARAMETER_VARIANTS)
 #: The reward before the learning-rigor issue (git be919e7^: scenarios/learn_*.toml), as scenario edits; the
 #: thresholds are the scenarios' Table 7 limits (learning.safety), so the costs are zero below them.
 REWARD_BEFORE = {"learning.reward.torque_cost": 1.0, "learning.reward.joint_speed_cost": 1.0,
@@ -85,9 +98,10 @@ class Run:
 
 # ----------------------------------------------------------------------------- ours
 
-def run_ours(t: Task, seed: int, blocks: int, reward_before: bool = False) -> Run:
+def run_ours(t: Task, seed: int, blocks: int, reward_before: bool = False, variant: str | None = None) -> Run:
     """Our DDPG (learning/train.py's Trainer, one worker, the scenario's [learning.ddpg]) for `blocks` blocks of
-    steps; `reward_before`: paid the reward as it was before the learning-rigor issue (REWARD_BEFORE)."""
+    steps; `reward_before`: paid the reward as it was before the learning-rigor issue (REWARD_BEFORE); `variant`:
+    one of HYPERPARAMETER_VARIANTS in place of the scenario's setting."""
     import functools
 
     import torch
@@ -100,10 +114,12 @@ def run_ours(t: Task, seed: int, blocks: int, reward_before: bool = False) -> Ru
 
     if reward_before:
         t = dataclasses.replace(t, changes={**t.changes, **REWARD_BEFORE})
+    if variant is not None:
+        t = dataclasses.replace(t, changes={**t.changes, **HYPERPARAMETER_VARIANTS[variant]})
     scenario = t.variant(seed)
     config = parse_learning(scenario)
     steps = config.episode_steps            # a block: one whole episode's steps
-    run = Run("ours_costs_at_events" if reward_before else "ours", t.name, seed, steps)
+    run = Run(variant or ("ours_costs_at_events" if reward_before else "ours"), t.name, seed, steps)
     torch.set_num_threads(1)
     started = time.perf_counter()
     rollouts = LocalRollouts([functools.partial(make_env, scenario, 0)])
@@ -306,6 +322,8 @@ def _episode(env: Any, action: np.ndarray) -> dict:  # noqa: ANN401 - a HexapodE
 RUNNERS: dict[str, Callable[[Task, int, int], Run]] = {
     "ours": lambda t, seed, blocks: run_ours(t, seed, blocks),
     "ours_costs_at_events": lambda t, seed, blocks: run_ours(t, seed, blocks, reward_before=True),
+    **{name: (lambda t, seed, blocks, name=name: run_ours(t, seed, blocks, variant=name))
+       for name in HYPERPARAMETER_VARIANTS},
     **{name: (lambda t, seed, blocks, name=name: run_sb3(name, t, seed, blocks))
        for name in ("sb3_ddpg_matched", "sb3_ddpg_default", "sb3_td3_matched", "sb3_sac")},
     "cma_es": lambda t, seed, blocks: run_cma_es(t, seed, blocks),

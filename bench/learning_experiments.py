@@ -54,8 +54,12 @@ def _write_atomically(path: Path, text: str) -> None:
 
 
 def run_one(task_name: str, learner: str, seed: int, blocks: int) -> Path:
-    """One run in this process; its result file."""
+    """One run in this process; its result file (none if the run stopped early: a SIGTERM or Ctrl-C ends the
+    training loop cleanly, and a short run must not pass for a finished one)."""
     run = RUNNERS[learner](task(task_name), seed, blocks)
+    if len(run.blocks) != blocks:
+        raise SystemExit(f"{task_name} {learner} seed {seed}: stopped after {len(run.blocks)} of {blocks} blocks; "
+                         "no result written")
     path = run_path(task_name, learner, seed)
     _write_atomically(path, json.dumps({**run.as_dict(), "blocks_budget": blocks}, indent=1, default=float))
     return path

@@ -124,3 +124,23 @@ def test_the_reward_before_ablation_trains_on_the_old_reward_and_only_that(monke
         assert ours.reward.cost_joint_torque_nm < ours.safety.max_joint_torque_nm, t.name
         assert (before.reward.torque_cost, before.reward.yaw_in_orientation) == (1.0, False)
         assert dataclasses.replace(before, reward=ours.reward) == ours, t.name
+
+
+def test_a_run_that_stops_early_writes_no_result(monkeypatch, tmp_path):
+    """A SIGTERM or Ctrl-C ends a learner's training loop cleanly with fewer blocks than its budget (measured: a
+    killed run of 30 blocks returned 8); `--run` must then exit non-zero and write nothing, or the driver would
+    take the short run for a finished one and skip it next time."""
+    from bench.learners import Run
+
+    def short(t, seed, blocks):
+        run = Run("ours", t.name, seed, 200)
+        run.blocks = [{"block": 1}] * (blocks - 1)
+        return run
+
+    monkeypatch.setattr(experiments, "RESULTS_DIR", tmp_path)
+    monkeypatch.setitem(experiments.RUNNERS, "ours", short)
+    with pytest.raises(SystemExit, match="stopped after 29 of 30 blocks"):
+        experiments.run_one("flat_omega3.14", "ours", 1, 30)
+    assert not list(tmp_path.rglob("*.json"))
+    monkeypatch.setitem(experiments.RUNNERS, "ours", lambda t, seed, blocks: short(t, seed, blocks + 1))
+    assert experiments.run_one("flat_omega3.14", "ours", 1, 30).exists()
