@@ -76,6 +76,7 @@ def walk(scenario: Scenario, label: str, finish_x_m: float = FINISH_X_M, stop_s:
     system = resolve(scenario)
     finish: dict[str, float] = {}
     reached: dict[float, float] = {}
+    slowest: dict[str, float] = {}                  # the filtered velocity's minimum inside the window
     changes: list[float] = []
     gaits: list[str] = []
     supervised = bool(system.of_kind("supervisor"))
@@ -86,6 +87,8 @@ def walk(scenario: Scenario, label: str, finish_x_m: float = FINISH_X_M, stop_s:
         for edge in window_m or ():
             if edge not in reached and x >= edge:
                 reached[edge] = master.time_s
+        if supervised and window_m and len(reached) == 1:
+            slowest["v"] = min(slowest.get("v", math.inf), float(master.get("supervisor", "filtered_velocity")))
         if "t" not in finish and x >= finish_x_m:
             finish["t"] = master.time_s
         if supervised:
@@ -98,8 +101,8 @@ def walk(scenario: Scenario, label: str, finish_x_m: float = FINISH_X_M, stop_s:
 
     result = run_scenario(system, stop_s, log=False, controller=watch)
     m = result.main_metrics
-    window = {"window_s": reached[window_m[1]] - reached[window_m[0]] if len(reached) == 2 else math.nan} \
-        if window_m else {}
+    window = {"window_s": reached[window_m[1]] - reached[window_m[0]] if len(reached) == 2 else math.nan,
+              "window_min_filtered_velocity_m_per_s": slowest.get("v", math.nan)} if window_m else {}
     return {"label": label, "finish_s": finish.get("t", math.nan), "distance_m": m.distance_m, **window,
             "changes_s": changes, "gaits_after": gaits,
             "energy_j": m.mechanical_energy_j, "cost_of_transport": m.cost_of_transport, "fell": m.fell,
@@ -297,13 +300,15 @@ def steep_runs(mapping: str) -> dict[str, Scenario]:
     runs["supervisor, incline criterion (wave on ramps)"] = steep_variant(mapping, {"criterion": 0})
     for name, values in SENSITIVITY.items():                 # the performance criterion's stall timing
         for value in values:
-            runs[f"supervisor, performance criterion, {name} {value:g} s"] = steep_variant(
+            unit = "m" if name == "retry_distance" else "s"
+            runs[f"supervisor, performance criterion, {name} {value:g} {unit}"] = steep_variant(
                 mapping, {"criterion": 1, "expected_velocity": mapping_table(mapping), name: value})
     return runs
 
 
-#: The stall rule's timing around its defaults (4 s, 20 s), on the steep course.
-SENSITIVITY = {"slow_dwell": (2.0, 8.0, 12.0), "slow_retry": (10.0, 40.0)}
+#: The stall rule's timing around its defaults (2 s, 20 s, 0.24 m), on the steep course; a retry distance of
+#: 1000 m leaves only the time.
+SENSITIVITY = {"slow_dwell": (1.0, 4.0, 8.0), "slow_retry": (10.0, 40.0), "retry_distance": (0.12, 0.48, 1000.0)}
 
 
 def steep_course() -> dict[str, object]:
@@ -313,13 +318,55 @@ def steep_course() -> dict[str, object]:
         results[mapping] = [walk(scenario, label, STEEP_FINISH_X_M, STEEP_STOP_S, CREST_WINDOW_M)
                             for label, scenario in steep_runs(mapping).items()]
         for r in results[mapping]:                    # JSON has no NaN: null where the run did not get there
-            for key in ("finish_s", "window_s"):
+            for key in ("finish_s", "window_s", "window_min_filtered_velocity_m_per_s"):
                 r[key] = None if math.isnan(r[key]) else r[key]
         for r in results[mapping]:
             print(mapping, r["label"], r["finish_s"], round(r["distance_m"], 2), r["gait_changes"], flush=True)
     return {"source": "python -m bench.supervisor_comparison --steep (scenarios/steep_hill_course.toml)",
             "finish_x_m": STEEP_FINISH_X_M, "stop_s": STEEP_STOP_S, "crest_window_m": list(CREST_WINDOW_M),
-            "mappings": results}
+            "mappings": results, "variants": course_variants()}
+
+
+#: Changes of the steep course (against tuning it to one outcome): the descent's angle, the plateau's length and
+#: a graded descent (half its angle for 0.2 m first).
+VARIANTS: dict[str, dict[str, float | bool]] = {
+    "descent 16 deg": {"descent_deg": -16.0}, "descent 24 deg": {"descent_deg": -24.0},
+    "plateau 0.5 m": {"plateau_m": 0.5}, "plateau 1.1 m": {"plateau_m": 1.1}, "graded descent": {"graded": True}}
+
+
+def steep_course_regions(descent_deg: float | None = None, plateau_m: float | None = None,
+                         graded: bool = False) -> tuple[list[dict], float]:
+    """The steep course's regions with one change, and its finish line (1 m past the descent's foot)."""
+    import tomllib
+
+    regions = tomllib.loads(STEEP.read_text())["components"]["robot"]["course"]
+    if descent_deg is not None:
+        regions[5]["slope_deg"] = descent_deg
+    if plateau_m is not None:
+        regions[4]["length"] = plateau_m
+    if graded:
+        regions[5:6] = [{**regions[5], "length": 0.2, "slope_deg": regions[5]["slope_deg"] / 2},
+                        {**regions[5], "length": regions[5]["length"] - 0.2}]
+    return regions, sum(r["length"] for r in regions if "length" in r) + 1.0
+
+
+def course_variants() -> dict[str, dict[str, list[dict]]]:
+    """Variant -> mapping -> the tripod alone, the wave alone and the supervisor (performance, the mapping's table)."""
+    results: dict[str, dict[str, list[dict]]] = {}
+    for name, change in VARIANTS.items():
+        regions, finish = steep_course_regions(**change)
+        for mapping in MAPPINGS:
+            runs = {"tripod only": _fixed_gait(0), "wave only": _fixed_gait(2),
+                    "supervisor, performance criterion": {"criterion": 1,
+                                                          "expected_velocity": mapping_table(mapping)}}
+            walked = [walk(steep_variant(mapping, supervisor, regions), label, finish, STEEP_STOP_S)
+                      for label, supervisor in runs.items()]
+            for r in walked:
+                r["finish_s"] = None if math.isnan(r["finish_s"]) else r["finish_s"]
+                r["finish_x_m"] = finish
+            results.setdefault(name, {})[mapping] = walked
+            print(name, mapping, [(r["label"], r["finish_s"]) for r in walked], flush=True)
+    return results
 
 
 README = ROOT / "components" / "supervisor" / "README.md"
@@ -361,27 +408,60 @@ def _run(runs: list[dict], label: str) -> dict:
     return next(r for r in runs if r["label"] == label)
 
 
+def _against(time_s: float, other_s: float) -> str:
+    """"N s before" / "N s after" / "level with" (within 0.1 s)."""
+    if abs(time_s - other_s) < 0.1:
+        return "level with"
+    return f"{abs(other_s - time_s):.1f} s {'before' if time_s < other_s else 'after'}"
+
+
 def overview_markdown(steep: dict, hill: dict) -> str:
-    """The top README's sentences on the supervisor, from the committed files."""
-    joint, cartesian = steep["mappings"]["joint"], steep["mappings"]["cartesian"]
-    perf, incline = "supervisor, performance criterion", "supervisor, incline criterion (wave on ramps)"
-    tripod, wave = _run(joint, "tripod only"), _run(joint, "wave only")
-    c_tripod, c_perf = _run(cartesian, "tripod only"), _run(cartesian, perf)
-    tie = _run(cartesian, f"{perf}, slow_dwell 8 s")
-    h_tripod = _run(hill["course"], "tripod only, heading held")
+    """The top README's sentences on the supervisor, from the committed files (the comparisons computed here)."""
+    perf = "supervisor, performance criterion"
+    sentences = []
+    for mapping in MAPPINGS:
+        runs = steep["mappings"][mapping]
+        alone = {g.name: _run(runs, f"{g.name} only")["finish_s"] for g in GAITS}
+        best = min((t, g) for g, t in alone.items() if t is not None)
+        supervised = _run(runs, perf)["finish_s"]
+        never = [f"the {g}" for g, t in alone.items() if t is None]
+        tripod = _run(runs, "tripod only")
+        sentences.append(
+            f"With the {mapping} mapping the supervised run reaches x = {steep['finish_x_m']:g} m in "
+            f"{supervised:.1f} s, {_against(supervised, best[0])} the fastest gait alone (the {best[1]}, "
+            f"{best[0]:.1f} s; the tripod alone takes {tripod['window_s']:.0f} s over the crest)"
+            + (f"; {' and '.join(never)} alone never get{'s' if len(never) == 1 else ''} up the 28 deg ramp"
+               if never else "") + ".")
+    first = level = quiet = behind = 0
+    for mappings in steep["variants"].values():
+        for runs in mappings.values():
+            alone = [r["finish_s"] for r in runs[:-1] if r["finish_s"] is not None]
+            difference = runs[-1]["finish_s"] - min(alone)
+            first += difference <= -0.1
+            level += abs(difference) < 0.1
+            quiet += abs(difference) < 0.1 and runs[-1]["gait_changes"] == 0
+            behind += difference >= 0.1
+    sentences.append(f"On {len(steep['variants'])} variants of the course (the descent's angle, the plateau's length, "
+                     f"a graded descent) with both mappings it is first {first} times, within 0.1 s of the fastest "
+                     f"gait alone {level} times ({quiet} of them without a gait change) and behind {behind} times.")
+    h_tripod = _run(hill["course"], "tripod only, heading held")["finish_s"]
     h_perf = _run(hill["course"], "supervisor, performance criterion (the joint mapping's table), heading held")
     h_incline = _run(hill["course"], "supervisor (tripod / wave on ramps / wave after a stall), heading held")
-    return (f"On the steep course with the paper's joint mapping the supervised run reaches x = "
-            f"{steep['finish_x_m']:g} m in {_run(joint, perf)['finish_s']:.1f} s, before every gait alone (the wave "
-            f"{wave['finish_s']:.1f} s; the tripod {tripod['finish_s']:.1f} s, {tripod['window_s']:.0f} s of it "
-            f"over the crest; the quadruped never gets up the 28 deg ramp) and before the pitch-threshold criterion "
-            f"({_run(joint, incline)['finish_s']:.1f} s). With the Cartesian mapping the tripod is the fastest gait "
-            f"on every incline and finishes alone in {c_tripod['finish_s']:.1f} s ({c_tripod['window_s']:.0f} s "
-            f"over the crest): the default stall timing takes its pause there for a stall and finishes in "
-            f"{c_perf['finish_s']:.1f} s, slow_dwell 8 s ties it ({tie['finish_s']:.1f} s), and no switch can gain. "
-            f"On the gentler hill course (mu 0.5, 10 deg ramps) the tripod alone takes {h_tripod['finish_s']:.1f} s, "
-            f"the performance criterion keeps it ({h_perf['finish_s']:.1f} s) and the pitch-threshold criterion, "
-            f"the wave on the ramps, {h_incline['finish_s']:.1f} s.")
+    sentences.append(f"On the gentler hill course (mu 0.5, 10 deg ramps) the tripod alone takes {h_tripod:.1f} s, the "
+                     f"performance criterion {h_perf['finish_s']:.1f} s with {h_perf['gait_changes']} gait changes, "
+                     f"and the pitch-threshold criterion, the wave on the ramps, {h_incline['finish_s']:.1f} s.")
+    return " ".join(sentences)
+
+
+def variants_markdown(result: dict) -> str:
+    """The course variants' table: time to each one's finish line, per mapping."""
+    lines = ["| course | mapping | finish line | tripod only | wave only | supervisor |", "|---|---|---|---|---|---|"]
+    for name, mappings in result["variants"].items():
+        for mapping, runs in mappings.items():
+            cells = [f"{r['finish_s']:.1f} s" if r["finish_s"] is not None else f"not in {result['stop_s']:g} s"
+                     for r in runs]
+            lines.append(f"| {name} | {mapping} | x = {runs[0]['finish_x_m']:g} m | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def write_tables() -> None:
@@ -390,12 +470,13 @@ def write_tables() -> None:
 
     text = doc_blocks.replace(README.read_text(), KIND, "expected",
                               expected_markdown(json.loads(EXPECTED_RESULT.read_text())))
-    text = doc_blocks.replace(text, KIND, "steep", steep_markdown(json.loads(STEEP_RESULT.read_text())))
+    steep = json.loads(STEEP_RESULT.read_text())
+    text = doc_blocks.replace(text, KIND, "steep", steep_markdown(steep))
+    text = doc_blocks.replace(text, KIND, "variants", variants_markdown(steep))
     hill = json.loads(HILL_RESULT.read_text())
     text = doc_blocks.replace(text, KIND, "hill", markdown(hill["course"], hill["straight"]))
     text = doc_blocks.replace(text, KIND, "line", line_markdown(json.loads(LINE_RESULT.read_text())))
     README.write_text(text)
-    steep = json.loads(STEEP_RESULT.read_text())
     TOP_README.write_text(doc_blocks.replace(TOP_README.read_text(), KIND, "overview", overview_markdown(steep, hill)))
 
 

@@ -14,8 +14,9 @@ and yaw (rad):
     performance: incline = -p_f (uphill positive), E_g = the gait's expected velocity at that incline (linear in
         incline_grid, clamped at its ends; expected_velocity holds 5 values per gait, measured on course), and
         after min_dwell s on the current gait g:
-        a stall      when v_f < stall_fraction E_g for slow_dwell s (on any slope): g is marked failed for
-                     slow_retry s and the best unmarked gait by E takes over
+        a stall      when v_f < stall_fraction E_g for slow_dwell s (on any slope): g is marked failed until the
+                     robot has advanced retry_distance (integrated v_f) or slow_retry s have passed, and the best
+                     unmarked gait by E takes over
         a better one when the best unmarked gait b has E_b > (1 + switch_margin) E_g
         a gait with E = 0 at the incline is never chosen there; mode 3 while no gait is marked, 4 while one is
     line follower (line_follow): d = -x sin(heading_target) + (y - line_offset) cos(heading_target) (left of the
@@ -58,7 +59,7 @@ class SupervisorParameters:
     climb_pitch_on_rad: float = math.radians(5.0)    #: half the 10 deg ramp; level walking stays within 1.2 deg
     climb_pitch_off_rad: float = math.radians(2.5)
     slow_velocity_m_per_s: float = 0.02       #: a stall: every gait walks faster than this on every terrain
-    slow_dwell_s: float = 4.0
+    slow_dwell_s: float = 2.0                 #: one gait cycle: a stall outlasts the stride's ripple (README)
     slow_retry_s: float = 20.0
     min_dwell_s: float = 4.0                  #: two gait cycles; the CPG's transition takes 1.95-2.62 s
     easy_gait: int = 0                        #: tripod
@@ -72,8 +73,9 @@ class SupervisorParameters:
     criterion: int = PERFORMANCE
     incline_grid_rad: tuple[float, ...] = tuple(math.radians(d) for d in INCLINE_GRID_DEG)
     expected_velocity_m_per_s: tuple[float, ...] = EXPECTED_VELOCITY_M_PER_S
-    stall_fraction: float = 0.25              #: walking measures >= 0.55 of the table, a hang on a crest <= 0.01
+    stall_fraction: float = 0.25              #: walking measures >= 0.33 of the table, a hang on a crest < 0.2
     switch_margin: float = 0.1                #: the table's differences within 10 % are not worth a transition
+    retry_distance_m: float = 0.24            #: one body length (Table 1): past the place where the gait stalled
     line_follow: bool = False
     line_offset_m: float = 0.0
     line_lookahead_m: float = 0.6             #: measured on the crabbing quadruped (README, "Line follower")
@@ -91,6 +93,8 @@ class SupervisorState:
     filtered_heading_error: float = 0.0
     gait: int = -1                           #: the performance criterion's gait (-1: not chosen yet)
     failed_s: list[float] = field(default_factory=lambda: [0.0] * N_GAITS)   #: time left on each gait's mark
+    failed_m: list[float] = field(default_factory=lambda: [0.0] * N_GAITS)   #: distance left on it
+    last_gait: int = -1                      #: the gait output last step (a change resets the crab estimate)
     crab_rad: float = 0.0                    #: the line follower's crab-angle estimate
     cross_track_m: float = 0.0               #: the line follower's distance left of the line
 
@@ -148,7 +152,13 @@ def performance_step(state: SupervisorState, p: SupervisorParameters, dt_s: floa
     """The performance criterion's decision for this step (after the filters; changes `state`)."""
     incline = -state.filtered_pitch
     expected = [expected_velocity(p, g, incline) for g in range(N_GAITS)]
-    state.failed_s = [max(0.0, f - dt_s) for f in state.failed_s]
+    advance = max(state.filtered_velocity, 0.0) * dt_s
+    for g in range(N_GAITS):                 # a mark runs out with time or with the distance walked
+        if state.failed_s[g] > 0.0:
+            state.failed_s[g] = max(0.0, state.failed_s[g] - dt_s)
+            state.failed_m[g] = max(0.0, state.failed_m[g] - advance)
+            if state.failed_m[g] <= 0.0:
+                state.failed_s[g] = 0.0
     if state.gait < 0:                      # the FMU chooses it at initialisation, on level ground
         state.gait = best_gait([expected_velocity(p, g, 0.0) for g in range(N_GAITS)], [True] * N_GAITS, 0)
     if state.in_mode_s < p.min_dwell_s:
@@ -158,7 +168,7 @@ def performance_step(state: SupervisorState, p: SupervisorParameters, dt_s: floa
     state.slow_s = state.slow_s + dt_s if under else 0.0
     unmarked = [f <= 0.0 for f in state.failed_s]
     if state.slow_s >= p.slow_dwell_s:
-        state.failed_s[state.gait] = p.slow_retry_s
+        state.failed_s[state.gait], state.failed_m[state.gait] = p.slow_retry_s, p.retry_distance_m
         others = [unmarked[g] and g != state.gait for g in range(N_GAITS)]
         chosen = best_gait(expected, others, state.gait)
     else:
@@ -199,6 +209,10 @@ def step(state: SupervisorState, p: SupervisorParameters, velocity_m_per_s: floa
         mode = next_mode(state, p)
         if mode != state.mode:
             state.mode, state.in_mode_s, state.slow_s = mode, 0.0, 0.0
+    gait = state.gait if p.criterion == PERFORMANCE else (p.easy_gait, p.climb_gait, p.slow_gait)[state.mode]
+    if gait != state.last_gait:              # another gait crabs at another angle: learn it afresh
+        state.crab_rad = 0.0
+    state.last_gait = gait
     steer = 0.0
     if p.heading_hold:
         raw = wrap(rpy_rad[2] - heading_to_hold(state, p, position_m, dt_s))
@@ -209,5 +223,4 @@ def step(state: SupervisorState, p: SupervisorParameters, velocity_m_per_s: floa
         state.heading_integral = min(max(state.heading_integral + error * dt_s, -limit), limit)
         steer = -(p.steer_gain_per_rad * error + p.steer_integral_gain_per_rad_s * state.heading_integral)
         steer = min(max(steer, -p.steer_limit), p.steer_limit)
-    gait = state.gait if p.criterion == PERFORMANCE else (p.easy_gait, p.climb_gait, p.slow_gait)[state.mode]
     return SupervisorOutput(gait, steer, state.mode)

@@ -66,6 +66,8 @@ def variables() -> tuple[Variable, ...]:
                   "stalled", d.stall_fraction),
         parameter("switch_margin", "a gait expected this fraction faster than the current one takes over",
                   d.switch_margin),
+        parameter("retry_distance", "a stalled gait's mark also runs out once the robot has advanced this far",
+                  d.retry_distance_m, "m"),
         Variable("line_follow", "Boolean", "parameter", "tunable", "hold the line through (0, line_offset) along "
                  "heading_target, not only the heading", start=d.line_follow),
         parameter("line_offset", "the line's y at x = 0", d.line_offset_m, "m", low=-1e3),

@@ -48,8 +48,8 @@ static fmi3Status check_parameters(Instance *inst, const char *where) {
             return fmi3Error;
         }
     }
-    if (!(v->line_lookahead > 0.0) || !(v->line_integral_gain >= 0.0)) {
-        shell_log(inst, fmi3Error, "logStatusError", "%s: line_lookahead must be positive and line_integral_gain >= 0",
+    if (!(v->line_lookahead > 0.0) || !(v->line_integral_gain >= 0.0) || !(v->retry_distance > 0.0)) {
+        shell_log(inst, fmi3Error, "logStatusError", "%s: line_lookahead and retry_distance must be positive, line_integral_gain >= 0",
                   where);
         return fmi3Error;
     }
@@ -88,7 +88,12 @@ static void performance_step(const ModelVariables *v, ModelInternal *s, double s
     int unmarked[N_GAITS], chosen;
     for (int g = 0; g < N_GAITS; ++g) {
         expected[g] = expected_velocity(v, g, -s->filtered_pitch);
-        s->failed_s[g] = s->failed_s[g] - step_s > 0.0 ? s->failed_s[g] - step_s : 0.0;
+        if (s->failed_s[g] > 0.0) {         /* a mark runs out with time or with the distance walked */
+            const double advance = (s->filtered_velocity > 0.0 ? s->filtered_velocity : 0.0) * step_s;
+            s->failed_s[g] = s->failed_s[g] - step_s > 0.0 ? s->failed_s[g] - step_s : 0.0;
+            s->failed_m[g] = s->failed_m[g] - advance > 0.0 ? s->failed_m[g] - advance : 0.0;
+            if (s->failed_m[g] <= 0.0) s->failed_s[g] = 0.0;
+        }
     }
     if (s->gait < 0) {
         const int all[N_GAITS] = {1, 1, 1};
@@ -103,6 +108,7 @@ static void performance_step(const ModelVariables *v, ModelInternal *s, double s
     if (s->slow_s >= v->slow_dwell) {
         int others[N_GAITS];
         s->failed_s[s->gait] = v->slow_retry;
+        s->failed_m[s->gait] = v->retry_distance;
         for (int g = 0; g < N_GAITS; ++g) others[g] = unmarked[g] && g != s->gait;
         chosen = best_gait(expected, others, s->gait);
     } else {
@@ -166,7 +172,8 @@ fmi3Status model_exit_initialization(Instance *inst) {
     s->heading_integral = 0.0;
     s->filtered_heading_error = 0.0;
     s->gait = -1;
-    for (int g = 0; g < N_GAITS; ++g) s->failed_s[g] = 0.0;
+    for (int g = 0; g < N_GAITS; ++g) s->failed_s[g] = s->failed_m[g] = 0.0;
+    s->last_gait = -1;
     s->crab_rad = 0.0;
     s->cross_track_m = 0.0;
     if (inst->data.var.criterion == PERFORMANCE) {   /* the first step's choice (criterion.performance_step) */
@@ -185,7 +192,8 @@ fmi3Status model_do_step(Instance *inst, double step_s) {
     ModelInternal *s = &inst->data.internal;
     int mode;
     if (check_parameters(inst, "fmi3DoStep") != fmi3OK) return fmi3Error;
-    if (!isfinite(v->velocity) || !isfinite(v->rpy[0]) || !isfinite(v->rpy[1]) || !isfinite(v->rpy[2])) {
+    if (!isfinite(v->velocity) || !isfinite(v->rpy[0]) || !isfinite(v->rpy[1]) || !isfinite(v->rpy[2]) ||
+        !isfinite(v->position[0]) || !isfinite(v->position[1])) {
         shell_log(inst, fmi3Error, "logStatusError", "fmi3DoStep: a non-finite input at t = %g s", inst->data.time);
         return fmi3Error;
     }
@@ -210,6 +218,11 @@ fmi3Status model_do_step(Instance *inst, double step_s) {
             s->in_mode_s = 0.0;
             s->slow_s = 0.0;
         }
+    }
+    {   /* another gait crabs at another angle: the line follower learns it afresh */
+        const int gait = gait_of(v, s, s->mode);
+        if (gait != s->last_gait) s->crab_rad = 0.0;
+        s->last_gait = gait;
     }
     v->steer = 0.0;
     if (v->heading_hold) {

@@ -11,6 +11,8 @@ typedef struct {
     double filtered_heading_error;  /* the heading error, low-passed on the circle, rad */
     int gait;                   /* the performance criterion's gait (-1: not chosen yet) */
     double failed_s[3];         /* time left on each gait's failure mark (performance criterion) */
+    double failed_m[3];         /* distance left on it */
+    int last_gait;              /* the gait output of the last step (a change resets the crab estimate) */
     double crab_rad;            /* the line follower's crab-angle estimate */
     double cross_track_m;       /* the line follower's distance left of the line */
 } ModelInternal;

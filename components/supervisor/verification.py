@@ -133,7 +133,7 @@ def performance_distinct_parameters(seed: int = 5) -> SupervisorParameters:
         slow_retry_s=13.7, heading_target_rad=0.21, steer_gain_per_rad=0.83, steer_integral_gain_per_rad_s=0.37,
         steer_limit=0.29, criterion=PERFORMANCE,
         incline_grid_rad=tuple(math.radians(d) for d in (-25.0, -11.0, 1.0, 13.0, 27.0)),
-        expected_velocity_m_per_s=DISTINCT_TABLE, stall_fraction=0.31, switch_margin=0.07,
+        expected_velocity_m_per_s=DISTINCT_TABLE, stall_fraction=0.31, switch_margin=0.07, retry_distance_m=0.53,
         line_follow=True, line_offset_m=-0.13, line_lookahead_m=0.41, line_integral_gain_per_s=0.23)
 
 
@@ -180,7 +180,21 @@ def performance_visited(inputs: np.ndarray, rows: np.ndarray, p: SupervisorParam
             "below the grid (clamped)": bool((incline < -25.0).any()),
             "steer at its limit": bool(np.isclose(np.abs(rows[:, 1]), p.steer_limit).any()),
             "the line follower's crab estimate at its clamp": bool(
-                (np.abs(rows[:, 5]) > 0).all() and _crab_clamped(inputs, p))}
+                (np.abs(rows[:, 5]) > 0).all() and _crab_clamped(inputs, p)),
+            "marks run out by distance and by time": _mark_endings(inputs, p) == {"distance", "time"}}
+
+
+def _mark_endings(inputs: np.ndarray, p: SupervisorParameters) -> set[str]:
+    """How the marks of a run on `inputs` ran out: "distance" (retry_distance walked first) or "time" (criterion.py)."""
+    state, endings = SupervisorState(), set()
+    for row in inputs:
+        before = list(state.failed_s)
+        step(state, p, float(row[0]), (float(row[1]), float(row[2]), float(row[3])), DT_S,
+             (float(row[4]), float(row[5]), float(row[6])))
+        for g in range(len(before)):
+            if before[g] > 0.0 and state.failed_s[g] == 0.0:
+                endings.add("distance" if state.failed_m[g] == 0.0 else "time")
+    return endings
 
 
 def _crab_clamped(inputs: np.ndarray, p: SupervisorParameters) -> bool:
@@ -198,7 +212,8 @@ def fmu_start(p: SupervisorParameters) -> dict[str, object]:
     """The FMU's start values for `p` (variable names as in fmu.py)."""
     return {"criterion": p.criterion, "incline_grid": np.array(p.incline_grid_rad),
             "expected_velocity": np.array(p.expected_velocity_m_per_s), "stall_fraction": p.stall_fraction,
-            "switch_margin": p.switch_margin, "line_follow": p.line_follow, "line_offset": p.line_offset_m,
+            "switch_margin": p.switch_margin, "retry_distance": p.retry_distance_m, "line_follow": p.line_follow,
+            "line_offset": p.line_offset_m,
             "line_lookahead": p.line_lookahead_m, "line_integral_gain": p.line_integral_gain_per_s,
             "velocity_time_constant": p.velocity_time_constant_s,
             "pitch_time_constant": p.pitch_time_constant_s,

@@ -86,24 +86,39 @@ def test_the_performance_criterion_keeps_a_gait_that_walks_as_its_table_says():
 
 def test_a_stall_on_a_slope_hands_over_and_the_mark_runs_out():
     """Stalled 20 deg uphill (the incline rule's stall detector is gated off there), the tripod is marked once it
-    has been min_dwell on its gait and below stall_fraction of its table for slow_dwell; the best unmarked gait by
-    the table takes over (the wave: 3.2 cm/s expected against the quadruped's 2.1); after slow_retry the mark runs
-    out, the wave stays while the tripod is within the margin (3.35 cm/s at 20 deg) and hands back on the level."""
+    has been min_dwell on its gait and below stall_fraction of its table for slow_dwell; on the same step the best
+    unmarked gait by the table takes over (the wave: 3.2 cm/s expected against the quadruped's 2.1). Walking on,
+    the mark runs out once the robot has advanced retry_distance (the integral of the filtered velocity), the wave
+    stays while the tripod is within the margin (3.35 cm/s at 20 deg) and hands back on the level. A stall that
+    does not move runs out with slow_retry."""
     p, state = SupervisorParameters(), SupervisorState()
-    rows = _walk(state, p, 10.0, 0.001, 20.0)
+    rows, walked = [], 0.0
+    for _ in range(1000):                                   # 10 s stalled at 1 mm/s
+        out = step(state, p, 0.001, (0.0, -math.radians(20.0), 0.0), 0.01)
+        if out.mode == FALLBACK:                             # what the mark's distance counts
+            walked += max(state.filtered_velocity, 0.0) * 0.01
+        rows.append((out.gait, out.mode))
     changes = [(k + 1) * 0.01 for k in range(len(rows) - 1) if rows[k][0] != rows[k + 1][0]]
     assert rows[0] == (0, EXPECTED) and rows[-1][0] == 2
     first = changes[0]
     assert p.min_dwell_s + p.slow_dwell_s - 0.02 <= first <= p.min_dwell_s + p.slow_dwell_s + 0.02
-    assert rows[round(first / 0.01)] == (2, FALLBACK)
     marked = next(k for k, row in enumerate(rows) if row[1] == FALLBACK)
     assert rows[marked - 1] == (0, EXPECTED) and rows[marked] == (2, FALLBACK)   # marked and handed over at once
-    rows = _walk(state, p, 30.0, 0.03, 20.0)               # the wave walks (3 cm/s): no stall of its own
-    assert {g for g, _ in rows} == {2}                     # at 20 deg the tripod's 3.35 is within the margin
-    unmarked = next(k for k, row in enumerate(rows) if row[1] == EXPECTED) * 0.01 + 10.0
-    assert abs(unmarked - (first + p.slow_retry_s)) < 0.05
-    rows = _walk(state, p, 10.0, 0.05, 0.0)                # on the level the tripod is 42 % faster: back to it
-    assert rows[-1] == (0, EXPECTED)
+    unmarked = None
+    for k in range(round(30.0 / 0.01)):                     # the wave walks (3 cm/s): no stall of its own
+        out = step(state, p, 0.03, (0.0, -math.radians(20.0), 0.0), 0.01)
+        assert out.gait == 2                                 # at 20 deg the tripod is within the margin
+        if unmarked is None and out.mode == EXPECTED:
+            unmarked = (k, walked)
+        walked += max(state.filtered_velocity, 0.0) * 0.01
+    assert unmarked is not None and unmarked[0] * 0.01 < p.slow_retry_s - 5.0        # by distance, not time
+    assert unmarked[1] == pytest.approx(p.retry_distance_m, abs=0.001)
+    assert _walk(state, p, 10.0, 0.05, 0.0)[-1] == (0, EXPECTED)   # on the level the tripod is 42 % faster
+    p, state = SupervisorParameters(), SupervisorState()
+    rows = _walk(state, p, 40.0, 0.0, 20.0)                 # it does not move: every mark runs out with time
+    first_mark = next(k for k, row in enumerate(rows) if row[1] == FALLBACK)
+    gaits = [row[0] for row in rows]
+    assert gaits[first_mark] == 2 and 0 in gaits[first_mark + round(p.slow_retry_s / 0.01) - 2:]
 
 
 def test_the_switch_margin_decides():
@@ -159,65 +174,138 @@ def test_the_supervisor_readme_tables_are_the_committed_results():
 
 
 def test_the_steep_course_reading_holds():
-    """The supervisor README's reading of the steep course: with the joint mapping the performance criterion
-    finishes before every gait alone (and the incline criterion), at every stall timing tried; with the Cartesian
-    mapping the tripod alone is first, the default timing loses to it and slow_dwell >= 8 s ties it; the joint
-    tripod spends more than twice the Cartesian one's time over the crest; the table ranks the tripod first on
-    every incline (so only the stall rule can change a gait)."""
+    """The supervisor README's reading of the steep course: with either mapping the performance criterion finishes
+    before every gait alone, with the joint mapping at every stall timing tried and before the incline criterion;
+    the quadruped alone (and, with the Cartesian mapping, the wave alone and the incline criterion) never get up
+    the 28 deg ramp; the supervisor leaves the tripod on the crest for the quadruped and comes back; the tripod's
+    filtered velocity on the crest falls below 0.2 of its expectation with both mappings (the hang the stall rule
+    sees), the joint tripod's crossing is the longer; on the course variants it is never behind the fastest gait
+    alone by 0.1 s or more, and level with the tripod where it did not switch."""
     from bench.supervisor_comparison import mapping_table
 
-    joint, cartesian = _steep()["mappings"]["joint"], _steep()["mappings"]["cartesian"]
+    steep = _steep()
+    joint, cartesian = steep["mappings"]["joint"], steep["mappings"]["cartesian"]
     alone = [f"{g} only" for g in ("tripod", "quadruped", "wave")]
+    perf = "supervisor, performance criterion"
+    for runs in (joint, cartesian):
+        assert _finish(runs, perf) < min(_finish(runs, label) for label in alone)
+        supervised_run = next(r for r in runs if r["label"] == perf)
+        assert supervised_run["gaits_after"] == ["quadruped", "tripod"]
+        tripod_run = next(r for r in runs if r["label"] == "tripod only")       # the same up to the plateau
+        assert [r["time_s"] for r in supervised_run["regions"][:4]] == \
+            [r["time_s"] for r in tripod_run["regions"][:4]]
     best_alone = min(_finish(joint, label) for label in alone)
-    supervised = [r["label"] for r in joint if r["label"].startswith("supervisor, performance")]
-    assert len(supervised) == 6
-    assert all(_finish(joint, label) < best_alone for label in supervised)
-    assert _finish(joint, "supervisor, performance criterion") < _finish(
-        joint, "supervisor, incline criterion (wave on ramps)")
-    tripod = _finish(cartesian, "tripod only")
-    assert all(tripod < _finish(cartesian, label) for label in alone[1:])
-    assert _finish(cartesian, "supervisor, performance criterion") > tripod
-    for dwell in (8, 12):
-        assert _finish(cartesian, f"supervisor, performance criterion, slow_dwell {dwell} s") == pytest.approx(tripod)
-    for runs in (joint, cartesian):                        # never up the 28 deg ramp (it ends at x = 2.2 m)
-        for label in ("quadruped only", "supervisor, incline criterion (wave on ramps)" if runs is cartesian
-                      else "quadruped only"):
-            run = next(r for r in runs if r["label"] == label)
-            assert run["finish_s"] is None and run["distance_m"] < 2.2, label
-    assert next(r for r in joint if r["label"] == "supervisor, performance criterion")["gaits_after"] == \
-        ["quadruped", "tripod"]                            # over the crest on the quadruped, back to the tripod
-    crest = {m: next(r for r in runs if r["label"] == "tripod only")["window_s"]
-             for m, runs in (("joint", joint), ("cartesian", cartesian))}
+    supervised = [r["label"] for r in joint if r["label"].startswith(perf)]
+    assert len(supervised) == 9 and all(_finish(joint, label) < best_alone for label in supervised)
+    assert _finish(joint, perf) < _finish(joint, "supervisor, incline criterion (wave on ramps)")
+    never = [(joint, "quadruped only"), (cartesian, "quadruped only"), (cartesian, "wave only"),
+             (cartesian, "supervisor, incline criterion (wave on ramps)")]
+    for runs, label in never:                              # the 28 deg ramp ends at x = 2.2 m
+        run = next(r for r in runs if r["label"] == label)
+        assert run["finish_s"] is None and run["distance_m"] < 2.2, label
+    crest = {}
+    for mapping, runs in (("joint", joint), ("cartesian", cartesian)):
+        tripod = next(r for r in runs if r["label"] == "tripod only")
+        level = mapping_table(mapping)[2]                  # the tripod's expectation on the level
+        assert tripod["window_min_filtered_velocity_m_per_s"] < 0.2 * level, mapping
+        crest[mapping] = tripod["window_s"]
     assert crest["joint"] > 2 * crest["cartesian"]
+    level_after_a_switch, level_without, first = [], [], []
+    for name, mappings in steep["variants"].items():
+        for mapping, runs in mappings.items():
+            fixed = [r["finish_s"] for r in runs[:-1] if r["finish_s"] is not None]
+            supervisor = runs[-1]
+            difference = supervisor["finish_s"] - min(fixed)
+            assert difference < 0.1, (name, mapping)
+            if supervisor["gait_changes"] == 0:
+                assert supervisor["finish_s"] == pytest.approx(runs[0]["finish_s"], abs=1e-9), (name, mapping)
+                level_without.append((name, mapping))
+            elif difference > -0.1:
+                level_after_a_switch.append((name, mapping))
+            else:
+                first.append((name, mapping))
+    assert level_after_a_switch == [("plateau 1.1 m", "cartesian")]
+    assert sorted(level_without) == [("descent 16 deg", "cartesian"), ("graded descent", "cartesian"),
+                                     ("graded descent", "joint")]
+    assert len(first) == 2 * len(steep["variants"]) - 4
+
+
+def test_the_expected_table_reading_holds():
+    """components/supervisor/README.md on the table: the tripod is the fastest gait or within the 10 % margin of
+    it on every incline with either mapping; the exceptions are the joint quadruped 28 deg downhill (6 %) and the
+    joint wave 28 deg uphill (1 %); the stall fraction lies between the slowest walking gait's share of the table
+    (the quadruped up 10 deg at mu 0.5, heading held: 0.33) and the hang's (below 0.2)."""
+    import json
+
+    from bench.supervisor_comparison import HILL_RESULT, mapping_table
+
+    exceptions = []
     for mapping in ("joint", "cartesian"):
         table = mapping_table(mapping)
-        for k in range(len(INCLINE_GRID_DEG)):
-            others = max(table[5 + k], table[10 + k])
-            assert table[k] >= others / 1.1, (mapping, INCLINE_GRID_DEG[k])      # within the switch margin
+        for k, incline in enumerate(INCLINE_GRID_DEG):
+            others = {"quadruped": table[5 + k], "wave": table[10 + k]}
+            faster = {g: v / table[k] - 1 for g, v in others.items() if v > table[k]}
+            assert all(f < 0.1 for f in faster.values()), (mapping, incline)
+            exceptions += [(mapping, incline, g, round(100 * f)) for g, f in faster.items()]
+    assert exceptions == [("joint", -28.0, "quadruped", 6), ("joint", 28.0, "wave", 1)]
+    straight = json.loads(HILL_RESULT.read_text())["straight"]
+    p = SupervisorParameters()
+    shares = {}
+    for terrain, incline in (("flat", 0.0), ("sand_paper", 0.0), ("soft_sand", 0.0), ("soft_sand_bekker", 0.0),
+                             ("up_slope_10deg", 10.0)):
+        for g, gait in enumerate(("tripod", "quadruped", "wave")):
+            expected = expected_velocity(p, g, math.radians(incline))
+            shares[(terrain, gait)] = straight[terrain][gait]["held"]["v"] / 100 / expected
+    slowest = min(shares, key=shares.get)
+    assert slowest == ("up_slope_10deg", "quadruped") and round(shares[slowest], 2) == 0.33
+    assert shares[slowest] > p.stall_fraction
+    assert round(shares[("up_slope_10deg", "wave")], 2) == 0.48
+    assert round(shares[("up_slope_10deg", "tripod")], 2) == 0.62
 
 
-def test_the_line_follower_brings_a_crabbing_walker_onto_its_line():
+@pytest.mark.parametrize(("target_rad", "offset_m"), [(0.0, 0.0), (0.5, 0.3), (-2.8, -0.4)])
+def test_the_line_follower_brings_a_crabbing_walker_onto_its_line(target_rad, offset_m):
     """A kinematic walker that crabs 30 deg to the left of its heading at 5 cm/s, its yaw rate 0.3 rad/s per unit
-    of steer (the quadruped's measured 17 deg/s), starting 20 cm left of the line: with the heading held alone it
-    drifts off for ever (the path runs 30 deg off the line); with the line follower it ends on the line (within
-    1 cm) with its body turned 30 deg into the crab, the crab estimate learnt."""
+    of steer (the quadruped's measured 17 deg/s), starting 20 cm off the line (through (0, offset) along the
+    target heading, here also at headings other than x): with the heading held alone it drifts off for ever (the
+    path runs 30 deg off the line); with the line follower it ends on the line (within 1 cm) with its body turned
+    30 deg into the crab, the crab estimate learnt. The geometry here is written independently of criterion.py."""
     crab, speed, rate = math.radians(30.0), 0.05, 0.3
+    normal = (-math.sin(target_rad), math.cos(target_rad))    # left of the line's direction
 
     def walk(line_follow: bool) -> tuple[float, float, float]:
-        p = SupervisorParameters(line_follow=line_follow)
-        state, x, y, yaw = SupervisorState(), 0.0, 0.2, 0.0
+        p = SupervisorParameters(line_follow=line_follow, heading_target_rad=target_rad, line_offset_m=offset_m)
+        state, yaw = SupervisorState(), target_rad
+        x, y = 0.2 * normal[0], offset_m + 0.2 * normal[1]
         for _ in range(20000):                                # 200 s at 10 ms
             out = step(state, p, speed, (0.0, 0.0, yaw), 0.01, (x, y, 0.0))
             yaw += rate * out.steer * 0.01
             x += speed * math.cos(yaw + crab) * 0.01
             y += speed * math.sin(yaw + crab) * 0.01
-        return y, yaw, state.crab_rad
+        off_line = x * normal[0] + (y - offset_m) * normal[1]
+        return off_line, math.atan2(math.sin(yaw - target_rad), math.cos(yaw - target_rad)), state.crab_rad
 
-    y_held, yaw_held, _ = walk(False)
-    assert y_held > 4.0 and abs(yaw_held) < math.radians(2.0)    # heading exact, path 30 deg off
-    y, yaw, learnt = walk(True)
-    assert abs(y) < 0.01
+    off_held, yaw_held, _ = walk(False)
+    assert off_held > 4.0 and abs(yaw_held) < math.radians(2.0)    # heading exact, path 30 deg off
+    off, yaw, learnt = walk(True)
+    assert abs(off) < 0.01
     assert math.degrees(yaw) == pytest.approx(-30.0, abs=1.0) and math.degrees(learnt) == pytest.approx(30.0, abs=1.0)
+
+
+def test_a_gait_change_resets_the_crab_estimate():
+    """Another gait crabs at another angle: the line follower's estimate starts again from 0 at a gait change (the
+    incline criterion's change onto the climbing gait here), and learns again after it."""
+    p = SupervisorParameters(criterion=INCLINE, line_follow=True)
+    state = SupervisorState()
+    for n in range(1000):                                      # 10 s level, 10 cm left of the line
+        step(state, p, 0.05, (0.0, 0.0, 0.0), 0.01, (0.0005 * n, 0.1, 0.0))
+    assert state.crab_rad > 0.01
+    gaits = []
+    for n in range(1000):                                      # 10 s up 8 deg: onto the climbing gait
+        gaits.append(step(state, p, 0.05, (0.0, -math.radians(8.0), 0.0), 0.01, (0.5, 0.1, 0.0)).gait)
+        if len(gaits) > 1 and gaits[-1] != gaits[-2]:
+            assert state.crab_rad == pytest.approx(0.1 / p.line_lookahead_m * p.line_integral_gain_per_s * 0.01)
+    assert p.easy_gait != p.climb_gait and gaits[-1] == p.climb_gait and state.crab_rad > 0.01
 
 
 def test_the_line_follower_reading_holds():
