@@ -382,6 +382,51 @@ def check_fast_transitions(fmu_path: Path) -> Iterator[Check]:
                 largest < step_bound, {"largest_step_rad": largest})
 
 
+def largest_q_ref_step(fmu_path: Path, start: dict[str, object], changes: dict[str, object],
+                       at_s: float = 3.0, duration_s: float = 10.0) -> float:
+    """The largest |q_ref| change per 10 ms from `at_s` on, after setting `changes` there (rad)."""
+    with FmuInstance(fmu_path, "cpg_q_ref_rate") as cpg:
+        cpg.initialize(0.0, dict(start))
+        previous, largest = cpg.get("q_ref"), 0.0
+        for n in range(1, round(duration_s / 0.01) + 1):
+            if n == round(at_s / 0.01):
+                for name, value in changes.items():
+                    cpg.set(name, value)
+            cpg.do_step_to(n * 0.01)
+            q_ref = cpg.get("q_ref")
+            if n >= round(at_s / 0.01):
+                largest = max(largest, float(np.abs(q_ref - previous).max()))
+            previous = q_ref
+    return largest
+
+
+def check_q_ref_rate_across_the_action_range(fmu_path: Path) -> Iterator[Check]:
+    """The stroke-and-gaits issue, item 5: q_ref's change per 10 ms across the learner's action range (mu 0.5-3,
+    phi_hk, steer up to the supervisor's 0.3), for gait changes and for a step of the action itself. Reported, not
+    judged: the rate is not bounded yet (the steps of mu reach far beyond the 0.1 rad the transition check holds
+    gait changes at the defaults to; the fix, ramping the targets, changes the learning runs)."""
+    gait_changes = {}
+    for mu in (0.5, 3.0):
+        for steer in (0.0, 0.3):
+            gait_changes[(mu, steer)] = max(
+                largest_q_ref_step(fmu_path, {"gait": a, "mu": mu, "phi_hk": 0.0, "steer": steer}, {"gait": b})
+                for a, b in ((0, 1), (1, 2), (2, 0)))
+    action_steps = {"mu 0.5 -> 3": largest_q_ref_step(fmu_path, {"mu": 0.5, "phi_hk": 0.0}, {"mu": 3.0}),
+                    "mu 2 -> 3 and phi_hk 90 -> 0 deg with a gait change": max(
+                        largest_q_ref_step(fmu_path, {"gait": a, "mu": 2.0, "phi_hk": math.pi / 2},
+                                           {"mu": 3.0, "phi_hk": 0.0, "gait": b})
+                        for a in range(3) for b in range(3) if a != b),
+                    "phi_hk 90 -> -90 deg": largest_q_ref_step(fmu_path, {"mu": 3.0, "phi_hk": math.pi / 2},
+                                                               {"phi_hk": -math.pi / 2})}
+    yield Check("q_ref change per 10 ms across the action range (reported: not bounded yet)",
+                "gait changes: " + ", ".join(f"mu {mu:g} steer {steer:g} {v:.3f}"
+                                             for (mu, steer), v in gait_changes.items())
+                + "; action steps: " + ", ".join(f"{k} {v:.3f}" for k, v in action_steps.items()) + " rad",
+                "information", "stroke-and-gaits issue, 5", None,
+                {"gait_changes": {f"mu {mu:g} steer {steer:g}": v for (mu, steer), v in gait_changes.items()},
+                 "action_steps": action_steps})
+
+
 def limb_relock_time(fmu_path: Path, relock: bool, tolerance_deg: float = 5.0, after_s: float = 200.0) -> dict:
     """phi_hk stepped from 0 to 90 deg at t = 5 s (tripod, on its pattern): the time until the limbs are within
     tolerance of the new phase (and stay), the largest q_ref change per 10 ms, the knees' mean radius after."""
@@ -446,6 +491,7 @@ def all_checks(fmu_path: Path, basin_samples: int = 40,
         ("fast gait transitions", lambda: check_fast_transitions(fmu_path)),
         ("limb relock", lambda: check_limb_relock(fmu_path)),
         ("steering", lambda: check_steering(fmu_path)),
+        ("q_ref rate across the action range", lambda: check_q_ref_rate_across_the_action_range(fmu_path)),
         ("basins of attraction", lambda: check_basins(fmu_path, basin_samples)),
     ]
     return run_groups(groups, progress)

@@ -139,14 +139,15 @@ def performance_distinct_parameters(seed: int = 5) -> SupervisorParameters:
 
 def performance_branch_inputs(seed: int = 12) -> np.ndarray:
     """(n, 4) inputs that take every branch of the performance criterion, in order: level walking (the tripod);
-    uphill 12 deg (the wave by the table); a stall there (the wave marked, the next best takes over); walking on
-    until the mark runs out (the wave again: the retry); downhill 10 deg (the quadruped); level; 30 deg uphill,
+    uphill 12 deg (the wave by the table); a stall there (the wave marked, the next best takes over); sliding back
+    (the mark's distance counts forward walking only); walking on until the mark runs out (the wave again: the retry); downhill 10 deg (the quadruped); level; 30 deg uphill,
     beyond the grid's end (clamped; the quadruped's 0 there: never chosen) with a stall (all but one gait marked
     in turn); level; 31 deg downhill, beyond the grid's other end; level; with the branch run's yaw (past +-180
     deg, held off its target) and a path crabbing 25 deg to the left of the line."""
     rng = np.random.default_rng(seed)
     segments = [  # (seconds, velocity m/s, pitch deg: uphill is negative)
-        (12, 0.085, -0.5), (20, 0.05, -12.0), (14, 0.002, -12.0), (30, 0.05, -12.0), (20, 0.08, 10.0),
+        (12, 0.085, -0.5), (20, 0.05, -12.0), (14, 0.002, -12.0), (5, -0.03, -12.0), (25, 0.05, -12.0),
+        (20, 0.08, 10.0),
         (15, 0.085, -0.5), (30, 0.002, -30.0), (20, 0.085, -0.5), (12, 0.07, 31.0), (21, 0.085, 0.3)]
     velocity = np.concatenate([np.full(int(t / DT_S), v) for t, v, _ in segments])
     pitch = np.concatenate([np.full(int(t / DT_S), math.radians(d)) for t, _, d in segments])
@@ -336,14 +337,14 @@ def check_refusals(fmu_path: Path) -> Iterator[Check]:
     for start in ({"climb_pitch_off": 0.2, "climb_pitch_on": 0.1}, {"velocity_time_constant": 0.0},
                   {"steer_limit": 0.8}, {"criterion": 2}, {"incline_grid": grid[[0, 2, 1, 3, 4]]},
                   {"expected_velocity": table}, {"expected_velocity": not_finite}, {"stall_fraction": 1.0},
-                  {"line_lookahead": 0.0}):
+                  {"line_lookahead": 0.0}, {"retry_distance": 0.0}):
         try:
             fmu_run(fmu_path, synthetic_inputs(0.05), start)
             refused.append(False)
         except Exception:  # noqa: BLE001 - any refusal counts (an FMU error)
             refused.append(True)
     yield Check("refuses inverted hysteresis, a zero time constant, |steer_limit| > 0.5, criterion 2, a grid that "
-                "does not increase, a negative or NaN expected velocity, stall_fraction 1, a zero look-ahead",
+                "does not increase, a negative or NaN expected velocity, stall_fraction 1, a zero look-ahead or retry distance",
                 f"{sum(refused)} of {len(refused)}",
                 f"{len(refused)} of {len(refused)}", "check_parameters in model.c", all(refused), {})
 

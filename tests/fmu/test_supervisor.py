@@ -116,3 +116,11 @@ def test_the_fmu_takes_every_branch_as_its_twin_does_with_distinct_parameters(su
     assert [c.name.split(":")[0] for c in checks] == [checks[0].name.split(":")[0], "performance criterion"]
     for check in checks:                                # the incline criterion's, then the performance one's
         assert check.passed, (check.name, check.value)
+
+
+def test_the_fmu_refuses_bad_parameters(supervisor_fmu_path):
+    """check_parameters in model.c: each bad start value of verify's refusal check is refused at initialisation."""
+    from components.supervisor.verification import check_refusals
+
+    (check,) = check_refusals(supervisor_fmu_path)
+    assert check.passed, check.value

@@ -121,6 +121,24 @@ def test_a_stall_on_a_slope_hands_over_and_the_mark_runs_out():
     assert gaits[first_mark] == 2 and 0 in gaits[first_mark + round(p.slow_retry_s / 0.01) - 2:]
 
 
+def test_a_mark_counts_forward_walking_only():
+    """Sliding back while a gait is marked does not count towards retry_distance: the mark runs out once the
+    robot has walked the distance forward (the filtered velocity's positive part), not earlier."""
+    p, state = SupervisorParameters(), SupervisorState()
+    _walk(state, p, 10.0, 0.001, 20.0)                      # stalled: the tripod marked, the wave walks
+    assert state.mode == FALLBACK
+    forward = 0.0
+    for seconds, velocity in ((5.0, -0.03), (60.0, 0.03)):
+        for _ in range(round(seconds / 0.01)):
+            out = step(state, p, velocity, (0.0, -math.radians(20.0), 0.0), 0.01)
+            if out.mode != FALLBACK:
+                break
+            forward += max(state.filtered_velocity, 0.0) * 0.01
+        if out.mode != FALLBACK:
+            break
+    assert out.mode == EXPECTED and forward == pytest.approx(p.retry_distance_m, abs=0.002)
+
+
 def test_the_switch_margin_decides():
     """A table where the quadruped is 5 % faster than the tripod at 14 deg and 15 % faster at 28 deg (margin 10 %):
     the tripod stays at 14 deg and hands over at 28 deg; the wave (0 everywhere) is never chosen."""
