@@ -138,9 +138,10 @@ def performance_distinct_parameters(seed: int = 5) -> SupervisorParameters:
 
 
 def performance_branch_inputs(seed: int = 12) -> np.ndarray:
-    """(n, 4) inputs that take every branch of the performance criterion, in order: level walking (the tripod);
+    """(n, 7) inputs that take every branch of the performance criterion, in order: level walking (the tripod);
     uphill 12 deg (the wave by the table); a stall there (the wave marked, the next best takes over); sliding back
-    (the mark's distance counts forward walking only); walking on until the mark runs out (the wave again: the retry); downhill 10 deg (the quadruped); level; 30 deg uphill,
+    (the mark's distance counts forward walking only); walking on until the mark runs out (the wave again: the
+    retry); downhill 10 deg (the quadruped); level; 30 deg uphill,
     beyond the grid's end (clamped; the quadruped's 0 there: never chosen) with a stall (all but one gait marked
     in turn); level; 31 deg downhill, beyond the grid's other end; level; with the branch run's yaw (past +-180
     deg, held off its target) and a path crabbing 25 deg to the left of the line."""
@@ -344,7 +345,8 @@ def check_refusals(fmu_path: Path) -> Iterator[Check]:
         except Exception:  # noqa: BLE001 - any refusal counts (an FMU error)
             refused.append(True)
     yield Check("refuses inverted hysteresis, a zero time constant, |steer_limit| > 0.5, criterion 2, a grid that "
-                "does not increase, a negative or NaN expected velocity, stall_fraction 1, a zero look-ahead or retry distance",
+                "does not increase, a negative or NaN expected velocity, stall_fraction 1, a zero look-ahead or "
+                "retry distance",
                 f"{sum(refused)} of {len(refused)}",
                 f"{len(refused)} of {len(refused)}", "check_parameters in model.c", all(refused), {})
 

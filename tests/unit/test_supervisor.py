@@ -319,7 +319,7 @@ def test_a_gait_change_resets_the_crab_estimate():
         step(state, p, 0.05, (0.0, 0.0, 0.0), 0.01, (0.0005 * n, 0.1, 0.0))
     assert state.crab_rad > 0.01
     gaits = []
-    for n in range(1000):                                      # 10 s up 8 deg: onto the climbing gait
+    for _ in range(1000):                                      # 10 s up 8 deg: onto the climbing gait
         gaits.append(step(state, p, 0.05, (0.0, -math.radians(8.0), 0.0), 0.01, (0.5, 0.1, 0.0)).gait)
         if len(gaits) > 1 and gaits[-1] != gaits[-2]:
             assert state.crab_rad == pytest.approx(0.1 / p.line_lookahead_m * p.line_integral_gain_per_s * 0.01)
