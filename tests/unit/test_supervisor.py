@@ -266,6 +266,9 @@ def test_the_expected_table_reading_holds():
             assert all(f < 0.1 for f in faster.values()), (mapping, incline)
             exceptions += [(mapping, incline, g, round(100 * f)) for g, f in faster.items()]
     assert exceptions == [("joint", -28.0, "quadruped", 6), ("joint", 28.0, "wave", 1)]
+    runs = json.loads((ROOT / "bench" / "results" / "supervisor_expected_velocity.json").read_text())["mappings"]
+    drifts = [abs(r["lateral_drift_cm"]) for r in runs["joint"]["runs"]["quadruped"] if r["got_on"]]
+    assert 230 < max(drifts) < 245 and 210 < abs(runs["joint"]["runs"]["wave"][4]["lateral_drift_cm"]) < 225
     straight = json.loads(HILL_RESULT.read_text())["straight"]
     p = SupervisorParameters()
     shares = {}
