@@ -8,6 +8,7 @@ both mappings.
     python -m bench.supervisor_comparison --expected    # the table: bench/results/supervisor_expected_velocity.json
     python -m bench.supervisor_comparison --steep       # the steep course: bench/results/steep_hill_course.json
     python -m bench.supervisor_comparison --line        # the line follower: bench/results/line_follower.json
+    python -m bench.supervisor_comparison --steep-substep   # bench/results/steep_hill_course_substep.json
 
 Time to finish: when the body first reaches the course's finish line (the end of the ramp down plus 0.5 m),
 within the stop time.
@@ -286,6 +287,48 @@ def line_markdown(result: dict) -> str:
     return "\n".join(lines)
 
 
+STEEP_SUBSTEP_RESULT = RESULTS / "steep_hill_course_substep.json"
+#: The robot's sub-steps of the steep course's sub-step study (s): the rigid law's converged 1 ms (on the level and
+#: 10 deg), half and a quarter of it.
+STEEP_SUB_STEPS_S = (1e-3, 0.5e-3, 0.25e-3)
+
+
+def steep_substep() -> dict[str, object]:
+    """The steep course's tripod alone, wave alone and supervisor at each of STEEP_SUB_STEPS_S, both mappings."""
+    results: dict[str, dict[str, list[dict]]] = {}
+    for mapping in MAPPINGS:
+        runs = {"tripod only": _fixed_gait(0), "wave only": _fixed_gait(2),
+                "supervisor, performance criterion": {"criterion": 1, "expected_velocity": mapping_table(mapping)}}
+        for sub_step in STEEP_SUB_STEPS_S:
+            walked = []
+            for label, supervisor in runs.items():
+                scenario = scenario_variant(steep_variant(mapping, supervisor),
+                                            {"components.robot.parameters.sub_step": sub_step})
+                r = walk(scenario, label, STEEP_FINISH_X_M, STEEP_STOP_S, CREST_WINDOW_M)
+                for key in ("finish_s", "window_s", "window_min_filtered_velocity_m_per_s"):
+                    r[key] = None if math.isnan(r[key]) else r[key]
+                walked.append({"label": label, "sub_step_s": sub_step, "finish_s": r["finish_s"],
+                               "distance_m": r["distance_m"], "fell": r["fell"], "window_s": r["window_s"],
+                               "gait_changes": r["gait_changes"], "regions": r["regions"]})
+                print(mapping, sub_step, label, r["finish_s"], r["fell"], flush=True)
+            results.setdefault(mapping, {})[f"{sub_step * 1e3:g} ms"] = walked
+    return {"source": "python -m bench.supervisor_comparison --steep-substep", "finish_x_m": STEEP_FINISH_X_M,
+            "stop_s": STEEP_STOP_S, "mappings": results}
+
+
+def substep_markdown(result: dict) -> str:
+    lines = ["| mapping | sub-step | tripod only | wave only | supervisor | the tripod's time on the 28 deg ramp |",
+             "|---|---|---|---|---|---|"]
+    for mapping, steps in result["mappings"].items():
+        for sub_step, runs in steps.items():
+            cells = [f"{r['finish_s']:.1f} s" if r["finish_s"] is not None else
+                     ("fell" if r["fell"] else f"not in {result['stop_s']:g} s") + f" (x = {r['distance_m']:.2f} m)"
+                     for r in runs]
+            ramp = "-" if runs[0]["fell"] else f"{runs[0]['regions'][2]['time_s']:.1f} s"
+            lines.append(f"| {mapping} | {sub_step} | " + " | ".join(cells) + f" | {ramp} |")
+    return "\n".join(lines)
+
+
 def mapping_table(mapping: str) -> list[float]:
     """The committed expected-velocity table of `mapping` (bench/results/supervisor_expected_velocity.json)."""
     return json.loads(EXPECTED_RESULT.read_text())["mappings"][mapping]["expected_velocity_m_per_s"]
@@ -415,7 +458,7 @@ def _against(time_s: float, other_s: float) -> str:
     return f"{abs(other_s - time_s):.1f} s {'before' if time_s < other_s else 'after'}"
 
 
-def overview_markdown(steep: dict, hill: dict) -> str:
+def overview_markdown(steep: dict, hill: dict, substep: dict) -> str:
     """The top README's sentences on the supervisor, from the committed files (the comparisons computed here)."""
     perf = "supervisor, performance criterion"
     sentences = []
@@ -444,6 +487,13 @@ def overview_markdown(steep: dict, hill: dict) -> str:
     sentences.append(f"On {len(steep['variants'])} variants of the course (the descent's angle, the plateau's length, "
                      f"a graded descent) with both mappings it is first {first} times, within 0.1 s of the fastest "
                      f"gait alone {level} times ({quiet} of them without a gait change) and behind {behind} times.")
+    finest = list(substep["mappings"]["joint"])[-1]
+    joint_finest = {r["label"]: r["finish_s"] for r in substep["mappings"]["joint"][finest]}
+    cartesian_fell = [k for k, runs in substep["mappings"]["cartesian"].items() if runs[0]["fell"]]
+    sentences.append(f"But the course is not converged in the robot's sub-step: at {' and '.join(cartesian_fell)} "
+                     "the Cartesian tripod falls on the 28 deg ramp, and the supervisor with it; with the joint "
+                     f"mapping at {finest} the supervisor still leads the wave alone, by "
+                     f"{joint_finest['wave only'] - joint_finest['supervisor, performance criterion']:.1f} s.")
     h_tripod = _run(hill["course"], "tripod only, heading held")["finish_s"]
     h_perf = _run(hill["course"], "supervisor, performance criterion (the joint mapping's table), heading held")
     h_incline = _run(hill["course"], "supervisor (tripod / wave on ramps / wave after a stall), heading held")
@@ -472,12 +522,14 @@ def write_tables() -> None:
                               expected_markdown(json.loads(EXPECTED_RESULT.read_text())))
     steep = json.loads(STEEP_RESULT.read_text())
     text = doc_blocks.replace(text, KIND, "steep", steep_markdown(steep))
+    text = doc_blocks.replace(text, KIND, "substep", substep_markdown(json.loads(STEEP_SUBSTEP_RESULT.read_text())))
     text = doc_blocks.replace(text, KIND, "variants", variants_markdown(steep))
     hill = json.loads(HILL_RESULT.read_text())
     text = doc_blocks.replace(text, KIND, "hill", markdown(hill["course"], hill["straight"]))
     text = doc_blocks.replace(text, KIND, "line", line_markdown(json.loads(LINE_RESULT.read_text())))
     README.write_text(text)
-    TOP_README.write_text(doc_blocks.replace(TOP_README.read_text(), KIND, "overview", overview_markdown(steep, hill)))
+    TOP_README.write_text(doc_blocks.replace(TOP_README.read_text(), KIND, "overview", overview_markdown(
+        steep, hill, json.loads(STEEP_SUBSTEP_RESULT.read_text()))))
 
 
 def main() -> None:
@@ -486,15 +538,18 @@ def main() -> None:
     parser.add_argument("--expected", action="store_true", help="measure the supervisor's expected-velocity table")
     parser.add_argument("--steep", action="store_true", help="the steep hill course, both mappings")
     parser.add_argument("--line", action="store_true", help="the line follower against heading hold alone")
+    parser.add_argument("--steep-substep", action="store_true", help="the steep course at three robot sub-steps")
     parser.add_argument("--tables", action="store_true", help="rewrite the README's blocks from the committed files")
     args = parser.parse_args()
     if args.line:
         LINE_RESULT.write_text(json.dumps(line_follower(), indent=1) + "\n")
+    if args.steep_substep:
+        STEEP_SUBSTEP_RESULT.write_text(json.dumps(steep_substep(), indent=1) + "\n")
     if args.expected:
         EXPECTED_RESULT.write_text(json.dumps(expected_velocity_table(), indent=1) + "\n")
     if args.steep:
         STEEP_RESULT.write_text(json.dumps(steep_course(), indent=1, default=float) + "\n")
-    if args.expected or args.steep or args.line or args.tables:
+    if args.expected or args.steep or args.line or args.steep_substep or args.tables:
         write_tables()
         return
     course = [walk(scenario, label) for label, scenario in course_runs().items()]

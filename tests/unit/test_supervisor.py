@@ -182,12 +182,16 @@ def test_the_supervisor_readme_tables_are_the_committed_results():
     expected = json.loads(bench.EXPECTED_RESULT.read_text())
     hill = json.loads(bench.HILL_RESULT.read_text())
     for marker, content in (("expected", bench.expected_markdown(expected)), ("steep", bench.steep_markdown(_steep())),
-                            ("hill", bench.markdown(hill["course"], hill["straight"]))):
+                            ("hill", bench.markdown(hill["course"], hill["straight"])),
+                            ("variants", bench.variants_markdown(_steep())),
+                            ("substep", bench.substep_markdown(json.loads(bench.STEEP_SUBSTEP_RESULT.read_text()))),
+                            ("line", bench.line_markdown(json.loads(bench.LINE_RESULT.read_text())))):
         block = doc_blocks.block(bench.README, bench.KIND, marker)
         assert block is not None and block.strip() == content.strip(), \
             f"supervisor README's {marker} block: run python -m bench.supervisor_comparison --tables"
     overview = doc_blocks.block(bench.TOP_README, bench.KIND, "overview")
-    assert overview is not None and overview.strip() == bench.overview_markdown(_steep(), hill).strip(), \
+    substep = json.loads(bench.STEEP_SUBSTEP_RESULT.read_text())
+    assert overview is not None and overview.strip() == bench.overview_markdown(_steep(), hill, substep).strip(), \
         "README.md's supervisor overview: run python -m bench.supervisor_comparison --tables"
 
 
@@ -352,3 +356,32 @@ def test_the_line_follower_reading_holds():
             assert cell["held"]["max_late_y_cm"] < 2.0 and cell["line"]["max_late_y_cm"] < 2.0, (terrain, gait)
     for terrain in ("flat", "sand_paper"):
         assert -35.0 < result["table"][terrain]["quadruped"]["line"]["final_yaw_deg"] < -25.0
+
+
+def test_the_steep_course_substep_reading_holds():
+    """The supervisor README on the sub-step study: with the joint mapping supervisor < wave < tripod at every
+    sub-step, the tripod slower on the 28 deg ramp at each smaller one, the supervisor's lead over the wave
+    shrinking, the wave within 0.1 s; with the Cartesian mapping the tripod and the supervisor fall below 1 ms
+    and nothing finishes there."""
+    import json
+
+    from bench.supervisor_comparison import STEEP_SUBSTEP_RESULT
+
+    study = json.loads(STEEP_SUBSTEP_RESULT.read_text())["mappings"]
+    joint = {k: {r["label"]: r for r in runs} for k, runs in study["joint"].items()}
+    steps = list(joint)
+    assert steps == ["1 ms", "0.5 ms", "0.25 ms"]
+    finish = {k: {label: r["finish_s"] for label, r in runs.items()} for k, runs in joint.items()}
+    for k in steps:
+        assert finish[k]["supervisor, performance criterion"] < finish[k]["wave only"] < finish[k]["tripod only"]
+    ramp = [joint[k]["tripod only"]["regions"][2]["time_s"] for k in steps]
+    assert ramp == sorted(ramp) and ramp[0] < ramp[-1]
+    lead = [finish[k]["wave only"] - finish[k]["supervisor, performance criterion"] for k in steps]
+    assert lead == sorted(lead, reverse=True)
+    waves = [finish[k]["wave only"] for k in steps]
+    assert max(waves) - min(waves) < 0.1
+    cartesian = {k: {r["label"]: r for r in runs} for k, runs in study["cartesian"].items()}
+    assert cartesian["1 ms"]["tripod only"]["finish_s"] is not None
+    for k in ("0.5 ms", "0.25 ms"):
+        assert cartesian[k]["tripod only"]["fell"] and cartesian[k]["supervisor, performance criterion"]["fell"]
+        assert all(r["finish_s"] is None for r in cartesian[k].values())
