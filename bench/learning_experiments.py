@@ -258,14 +258,17 @@ def overview_table(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def plot_task(name: str, t: dict) -> Path:
-    """The greedy score per block of each learner: median over seeds and the interquartile band."""
+def plot_task(name: str, t: dict, learners: list[str] | None = None, suffix: str = "") -> Path:
+    """The greedy score per block of each of `learners` (default: all of the task's): median over seeds and the
+    interquartile band."""
     import numpy as np
 
     from components.plotting import plt, save
 
     figure, axis = plt.subplots(figsize=(10, 5))
     for learner, s in t["learners"].items():
+        if learners is not None and learner not in learners:
+            continue
         curves = np.array(s["curves"])
         blocks = np.arange(1, curves.shape[1] + 1)
         line, = axis.plot(blocks, np.median(curves, axis=0), "-", label=f"{learner} ({len(curves)} seeds)")
@@ -278,7 +281,7 @@ def plot_task(name: str, t: dict) -> Path:
     axis.set(xlabel="training steps / 200 (block)", title=name,
              ylabel="greedy episode: settled velocity (cm/s; 0 if it ended early)")
     axis.legend(fontsize=8)
-    return save(figure, FIGURES_DIR / f"learning_{name}.png")
+    return save(figure, FIGURES_DIR / f"learning_{name}{suffix}.png")
 
 
 def write_summary() -> dict:
@@ -286,9 +289,14 @@ def write_summary() -> dict:
 
     summary = summarise()
     _write_atomically(SUMMARY_PATH, json.dumps(summary, indent=1, default=float))
+    from bench.learners import HYPERPARAMETER_VARIANTS
+
     for name, t in summary["tasks"].items():
         if t["learners"]:
-            plot_task(name, t)
+            plot_task(name, t, [k for k in t["learners"] if k not in HYPERPARAMETER_VARIANTS])
+        variants = [k for k in t["learners"] if k in HYPERPARAMETER_VARIANTS]
+        if variants:                                 # the study: ours, SB3's defaults and ours with one of them
+            plot_task(name, t, ["ours", "sb3_ddpg_default", *variants], "_hyperparameters")
     README.write_text(doc_blocks.replace(README.read_text(), "learning", "table", markdown_table(summary)))
     TOP_README.write_text(doc_blocks.replace(TOP_README.read_text(), "learning", "overview", overview_table(summary)))
     return summary

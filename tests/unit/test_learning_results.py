@@ -120,7 +120,8 @@ def test_the_readmes_reading_of_the_sand_paper_runs_holds():
     if not tasks.get("sand_paper_omega3.14", {}).get("learners"):
         pytest.skip("no committed sand-paper runs")
     sand = tasks["sand_paper_omega3.14"]
-    every = sand["learners"]
+    every = {k: v for k, v in sand["learners"].items()      # the hyperparameter variants have their own reading
+             if k in experiments.LEARNERS or k == "ours_costs_at_events"}
     learners = {k: v for k, v in every.items() if k in experiments.LEARNERS}
     median = {k: v["final_cm_per_s"]["median"] for k, v in every.items()}
     assert sand["default_cm_per_s"] == 0.0 and all(m > 0 for m in median.values())       # medians above it
@@ -163,3 +164,61 @@ def test_the_readmes_reading_of_the_cost_ablation_holds():
     assert ours["final_cm_per_s"]["median"] > before["final_cm_per_s"]["median"]
     assert ours["final_cm_per_s"]["median_low"] < before["final_cm_per_s"]["median_high"]
     assert np.median(np.abs(ours["final_heading_change_deg"])) < np.median(np.abs(before["final_heading_change_deg"]))
+
+
+def test_the_readmes_reading_of_the_flat_extended_runs_holds():
+    """learning/README.md's reading of flat ground with four actions, statement by statement."""
+    import numpy as np
+
+    if not experiments.SUMMARY_PATH.exists():
+        pytest.skip("no committed learning summary yet")
+    task = json.loads(experiments.SUMMARY_PATH.read_text())["tasks"].get("flat_extended", {})
+    if not task.get("learners"):
+        pytest.skip("no committed flat_extended runs")
+    learners = {k: v for k, v in task["learners"].items() if k in experiments.LEARNERS}
+    assert set(learners) == set(experiments.LEARNERS) and all(len(v["seeds"]) == 5 for v in learners.values())
+    assert round(task["default_fraction"], 2) == 0.34
+    assert all(v["reached"] == 0 for v in learners.values())                       # 95 % in no block
+    median = {k: v["final_cm_per_s"]["median"] for k, v in learners.items()}
+    assert max(median, key=median.get) == "sb3_td3_matched"
+    assert round(learners["sb3_td3_matched"]["final_fraction_of_reference"]["median"], 2) == 0.71
+    ours = learners["ours"]["final_cm_per_s"]
+    assert round(learners["ours"]["final_fraction_of_reference"]["median"], 2) == 0.54
+    assert ours["median_low"] > task["default_cm_per_s"]
+    for other in ("sb3_ddpg_matched", "sb3_ddpg_default"):
+        theirs = learners[other]["final_cm_per_s"]
+        assert ours["median_low"] < theirs["median_high"] and theirs["median_low"] < ours["median_high"], other
+    sac = learners["sb3_sac"]["final_cm_per_s"]
+    assert sac["median"] < task["default_cm_per_s"] <= sac["median_high"]
+    assert all(m > task["default_cm_per_s"] for k, m in median.items() if k != "sb3_sac")
+    reference = json.loads(reference_path("flat_extended").read_text())
+    assert round(abs(reference["best"]["lateral_drift_cm"]) / 100, 1) == 2.8
+    drifts = [np.median(np.abs(v["final_lateral_drift_cm"])) for v in learners.values()]
+    assert 100 < min(drifts) and max(drifts) < 190
+
+
+def test_the_readmes_reading_of_the_hyperparameter_screening_holds():
+    """learning/README.md: of our DDPG with one SB3 default each (3 seeds), the 400-300 networks give the highest
+    median (85 % of the reference), above ours and below SB3's defaults, intervals overlapping both; the actor rate
+    1e-3 and the noise 0.1 end below ours in median, their intervals overlapping it."""
+    if not experiments.SUMMARY_PATH.exists():
+        pytest.skip("no committed learning summary yet")
+    learners = json.loads(experiments.SUMMARY_PATH.read_text())["tasks"].get("sand_paper_omega3.14", {}).get(
+        "learners", {})
+    variants = {k: learners[k] for k in ("ours_actor_lr_1e-3", "ours_hidden_400_300", "ours_noise_0.1")
+                if k in learners}
+    if len(variants) < 3:
+        pytest.skip("no committed hyperparameter screening")
+    assert all(len(v["seeds"]) == 3 for v in variants.values())
+    final = {k: v["final_cm_per_s"] for k, v in {**variants, "ours": learners["ours"],
+                                                  "sb3_ddpg_default": learners["sb3_ddpg_default"]}.items()}
+
+    def overlap(a: str, b: str) -> bool:
+        return final[a]["median_low"] < final[b]["median_high"] and final[b]["median_low"] < final[a]["median_high"]
+
+    assert max(variants, key=lambda k: final[k]["median"]) == "ours_hidden_400_300"
+    assert round(variants["ours_hidden_400_300"]["final_fraction_of_reference"]["median"], 2) == 0.85
+    assert final["ours"]["median"] < final["ours_hidden_400_300"]["median"] < final["sb3_ddpg_default"]["median"]
+    assert overlap("ours_hidden_400_300", "ours") and overlap("ours_hidden_400_300", "sb3_ddpg_default")
+    for k in ("ours_actor_lr_1e-3", "ours_noise_0.1"):
+        assert final[k]["median"] < final["ours"]["median"] and overlap(k, "ours"), k
