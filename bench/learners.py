@@ -73,10 +73,11 @@ class Run:
     block_steps: int
     blocks: list[dict] = field(default_factory=list)      #: {"block", "training": {...}, "evaluation": {...}}
     wall_s: float = 0.0
+    settings: dict[str, Any] = field(default_factory=dict)  #: the learner's settings as it ran (ours: DdpgConfig)
 
     def as_dict(self) -> dict[str, Any]:
         return {"learner": self.learner, "task": self.task, "seed": self.seed, "block_steps": self.block_steps,
-                "wall_s": self.wall_s, "blocks": self.blocks}
+                "wall_s": self.wall_s, "settings": self.settings, "blocks": self.blocks}
 
     def close_block(self, ended: list[dict], evaluation: dict) -> None:
         """The next block: the training episodes that ended in it (episode records of learning/env.py) and the
@@ -119,7 +120,8 @@ def run_ours(t: Task, seed: int, blocks: int, reward_before: bool = False, varia
     scenario = t.variant(seed)
     config = parse_learning(scenario)
     steps = config.episode_steps            # a block: one whole episode's steps
-    run = Run(variant or ("ours_costs_at_events" if reward_before else "ours"), t.name, seed, steps)
+    run = Run(variant or ("ours_costs_at_events" if reward_before else "ours"), t.name, seed, steps,
+              settings={"ddpg": dataclasses.asdict(config.ddpg), "reward": dataclasses.asdict(config.reward)})
     torch.set_num_threads(1)
     started = time.perf_counter()
     rollouts = LocalRollouts([functools.partial(make_env, scenario, 0)])

@@ -124,18 +124,19 @@ def test_the_readmes_reading_of_the_sand_paper_runs_holds():
              if k in experiments.LEARNERS or k == "ours_costs_at_events"}
     learners = {k: v for k, v in every.items() if k in experiments.LEARNERS}
     median = {k: v["final_cm_per_s"]["median"] for k, v in every.items()}
-    assert sand["default_cm_per_s"] == 0.0 and all(m > 0 for m in median.values())       # medians above it
-    assert all(v["final_fraction_of_reference"]["median"] < experiments.LEVEL for v in every.values())
+    everyone = sand["learners"]                               # the variants too, where the reading says "every"
+    assert sand["default_cm_per_s"] == 0.0 and all(v["final_cm_per_s"]["median"] > 0 for v in everyone.values())
+    assert all(v["final_fraction_of_reference"]["median"] < experiments.LEVEL for v in everyone.values())
     assert every["sb3_ddpg_matched"]["final_cm_per_s"]["median_low"] < 0
     assert every["ours_costs_at_events"]["final_cm_per_s"]["median_low"] < 0
     default = learners["sb3_ddpg_default"]
     assert max(median, key=median.get) == "sb3_ddpg_default"
     assert default["reached"] == len(default["seeds"]) == 5
-    assert [k for k, v in every.items() if v["stayed"] > 0] == ["sb3_ddpg_default"] and default["stayed"] == 1
+    assert [k for k, v in everyone.items() if v["stayed"] > 0] == ["sb3_ddpg_default"] and default["stayed"] == 1
     ours, matched = learners["ours"]["final_cm_per_s"], learners["sb3_ddpg_matched"]["final_cm_per_s"]
     assert median["ours"] > median["sb3_ddpg_matched"] and ours["median_low"] < matched["median_high"]
     assert median["ours"] < median["sb3_ddpg_default"] and ours["median_high"] > default["final_cm_per_s"]["median_low"]
-    share = {k: v["training_episodes_ending_on_torque"] / v["training_episodes"] for k, v in learners.items()}
+    share = {k: v["training_episodes_ending_on_torque"] / v["training_episodes"] for k, v in everyone.items()}
     assert min(share, key=share.get) == "cma_es"
     assert all(share[k] > 0.5 for k in share if k != "cma_es")
     assert _torque_share_after_first_block("sand_paper_omega3.14", "sb3_ddpg_default") < 0.5
@@ -166,22 +167,46 @@ def test_the_readmes_reading_of_the_cost_ablation_holds():
     assert np.median(np.abs(ours["final_heading_change_deg"])) < np.median(np.abs(before["final_heading_change_deg"]))
 
 
+def _readme_says(text: str) -> bool:
+    return text in experiments.README.read_text()
+
+
+def _seed_finals(task_name: str, learner: str) -> dict[int, float]:
+    """Seed -> final greedy score (the mean of the last FINAL_EPISODES greedy episodes), from the seed files."""
+    finals = {}
+    for path in sorted((RESULTS_DIR / task_name / learner).glob("seed*.json")):
+        run = json.loads(path.read_text())
+        finals[run["seed"]] = experiments.final_score(experiments.score_curve(run))
+    return finals
+
+
 def test_the_readmes_reading_of_the_flat_extended_runs_holds():
-    """learning/README.md's reading of flat ground with four actions, statement by statement."""
+    """learning/README.md's reading of flat ground with four actions, statement by statement (it fails, not skips,
+    while the README has the bullet and the runs are missing)."""
     import numpy as np
 
-    if not experiments.SUMMARY_PATH.exists():
-        pytest.skip("no committed learning summary yet")
-    task = json.loads(experiments.SUMMARY_PATH.read_text())["tasks"].get("flat_extended", {})
-    if not task.get("learners"):
-        pytest.skip("no committed flat_extended runs")
+    if not _readme_says("Flat ground with four actions (`flat_extended`)"):
+        pytest.skip("the README does not read flat_extended")
+    task = json.loads(experiments.SUMMARY_PATH.read_text())["tasks"]["flat_extended"]
     learners = {k: v for k, v in task["learners"].items() if k in experiments.LEARNERS}
     assert set(learners) == set(experiments.LEARNERS) and all(len(v["seeds"]) == 5 for v in learners.values())
     assert round(task["default_fraction"], 2) == 0.34
     assert all(v["reached"] == 0 for v in learners.values())                       # 95 % in no block
+    completed = {}
+    for learner in learners:
+        ended = done = 0
+        for path in sorted((RESULTS_DIR / "flat_extended" / learner).glob("seed*.json")):
+            for block in json.loads(path.read_text())["blocks"]:
+                ended += block["training"]["episodes_ended"]
+                done += block["training"]["endings"].get("completed", 0)
+                assert set(block["training"]["endings"]) <= {"completed", "joint torque", "joint speed"}
+        completed[learner] = done / ended
+    assert completed["cma_es"] == 1.0 and 0.15 < completed["sb3_sac"] < 0.25
+    assert all(0.4 < completed[k] < 0.6 for k in learners if k not in ("cma_es", "sb3_sac"))
     median = {k: v["final_cm_per_s"]["median"] for k, v in learners.items()}
     assert max(median, key=median.get) == "sb3_td3_matched"
     assert round(learners["sb3_td3_matched"]["final_fraction_of_reference"]["median"], 2) == 0.71
+    assert median["cma_es"] > median["ours"]
     ours = learners["ours"]["final_cm_per_s"]
     assert round(learners["ours"]["final_fraction_of_reference"]["median"], 2) == 0.54
     assert ours["median_low"] > task["default_cm_per_s"]
@@ -190,35 +215,34 @@ def test_the_readmes_reading_of_the_flat_extended_runs_holds():
         assert ours["median_low"] < theirs["median_high"] and theirs["median_low"] < ours["median_high"], other
     sac = learners["sb3_sac"]["final_cm_per_s"]
     assert sac["median"] < task["default_cm_per_s"] <= sac["median_high"]
-    assert all(m > task["default_cm_per_s"] for k, m in median.items() if k != "sb3_sac")
     reference = json.loads(reference_path("flat_extended").read_text())
     assert round(abs(reference["best"]["lateral_drift_cm"]) / 100, 1) == 2.8
-    drifts = [np.median(np.abs(v["final_lateral_drift_cm"])) for v in learners.values()]
-    assert 100 < min(drifts) and max(drifts) < 190
+    drifts = {k: np.median(np.abs(v["final_lateral_drift_cm"])) for k, v in learners.items()}
+    assert round(min(drifts.values()) / 100, 1) == 1.1 and round(max(drifts.values()) / 100, 1) == 1.9
+    assert max(drifts, key=drifts.get) == "ours"
 
 
 def test_the_readmes_reading_of_the_hyperparameter_screening_holds():
-    """learning/README.md: of our DDPG with one SB3 default each (3 seeds), the 400-300 networks give the highest
-    median (85 % of the reference), above ours and below SB3's defaults, intervals overlapping both; the actor rate
-    1e-3 and the noise 0.1 end below ours in median, their intervals overlapping it."""
-    if not experiments.SUMMARY_PATH.exists():
-        pytest.skip("no committed learning summary yet")
-    learners = json.loads(experiments.SUMMARY_PATH.read_text())["tasks"].get("sand_paper_omega3.14", {}).get(
-        "learners", {})
-    variants = {k: learners[k] for k in ("ours_actor_lr_1e-3", "ours_hidden_400_300", "ours_noise_0.1")
-                if k in learners}
-    if len(variants) < 3:
-        pytest.skip("no committed hyperparameter screening")
-    assert all(len(v["seeds"]) == 3 for v in variants.values())
-    final = {k: v["final_cm_per_s"] for k, v in {**variants, "ours": learners["ours"],
-                                                  "sb3_ddpg_default": learners["sb3_ddpg_default"]}.items()}
+    """learning/README.md's screening: of our DDPG with one SB3 default each (seeds 1-3), the 400-300 networks give
+    the highest median (85 % of the reference), higher than ours on the same seeds and better on 2 of 3; the
+    actor rate 1e-3 and the noise 0.1 end below ours in median; the 400-300 policy changes its action the most;
+    SB3's DDPG with our settings ends below ours (5 seeds)."""
+    import numpy as np
 
-    def overlap(a: str, b: str) -> bool:
-        return final[a]["median_low"] < final[b]["median_high"] and final[b]["median_low"] < final[a]["median_high"]
-
-    assert max(variants, key=lambda k: final[k]["median"]) == "ours_hidden_400_300"
-    assert round(variants["ours_hidden_400_300"]["final_fraction_of_reference"]["median"], 2) == 0.85
-    assert final["ours"]["median"] < final["ours_hidden_400_300"]["median"] < final["sb3_ddpg_default"]["median"]
-    assert overlap("ours_hidden_400_300", "ours") and overlap("ours_hidden_400_300", "sb3_ddpg_default")
+    if not _readme_says("a screening**"):
+        pytest.skip("the README does not read the screening")
+    learners = json.loads(experiments.SUMMARY_PATH.read_text())["tasks"]["sand_paper_omega3.14"]["learners"]
+    names = ("ours_actor_lr_1e-3", "ours_hidden_400_300", "ours_noise_0.1")
+    assert all(sorted(learners[k]["seeds"]) == [1, 2, 3] for k in names)
+    finals = {k: _seed_finals("sand_paper_omega3.14", k) for k in (*names, "ours")}
+    ours_same_seeds = float(np.median([finals["ours"][seed] for seed in (1, 2, 3)]))
+    median = {k: learners[k]["final_cm_per_s"]["median"] for k in names}
+    assert max(median, key=median.get) == "ours_hidden_400_300"
+    assert round(learners["ours_hidden_400_300"]["final_fraction_of_reference"]["median"], 2) == 0.85
+    assert median["ours_hidden_400_300"] > ours_same_seeds
+    assert sum(finals["ours_hidden_400_300"][seed] > finals["ours"][seed] for seed in (1, 2, 3)) == 2
     for k in ("ours_actor_lr_1e-3", "ours_noise_0.1"):
-        assert final[k]["median"] < final["ours"]["median"] and overlap(k, "ours"), k
+        assert median[k] < ours_same_seeds, k
+    steps = {k: np.median(learners[k]["final_largest_step_change"]) for k in (*names, "ours")}
+    assert max(steps, key=steps.get) == "ours_hidden_400_300"
+    assert learners["sb3_ddpg_matched"]["final_cm_per_s"]["median"] < learners["ours"]["final_cm_per_s"]["median"]
