@@ -125,7 +125,8 @@ def test_the_readmes_reading_of_the_sand_paper_runs_holds():
     learners = {k: v for k, v in every.items() if k in experiments.LEARNERS}
     median = {k: v["final_cm_per_s"]["median"] for k, v in every.items()}
     everyone = sand["learners"]                               # the variants too, where the reading says "every"
-    assert sand["default_cm_per_s"] == 0.0 and all(v["final_cm_per_s"]["median"] > 0 for v in everyone.values())
+    above = [k for k, v in everyone.items() if v["final_cm_per_s"]["median"] > sand["default_cm_per_s"]]
+    assert sand["default_cm_per_s"] == 0.0 and set(everyone) - set(above) == {"ours_batch_256"}
     assert all(v["final_fraction_of_reference"]["median"] < experiments.LEVEL for v in everyone.values())
     assert every["sb3_ddpg_matched"]["final_cm_per_s"]["median_low"] < 0
     assert every["ours_costs_at_events"]["final_cm_per_s"]["median_low"] < 0
@@ -224,25 +225,33 @@ def test_the_readmes_reading_of_the_flat_extended_runs_holds():
 
 def test_the_readmes_reading_of_the_hyperparameter_screening_holds():
     """learning/README.md's screening: of our DDPG with one SB3 default each (seeds 1-3), the 400-300 networks give
-    the highest median (85 % of the reference), higher than ours on the same seeds and better on 2 of 3; the
-    actor rate 1e-3 and the noise 0.1 end below ours in median; the 400-300 policy changes its action the most;
-    SB3's DDPG with our settings ends below ours (5 seeds)."""
+    the highest median (85 % of the reference), higher than ours on the same seeds and better on 2 of 3; 100
+    random steps a little above ours (better on 2 of 3); the actor rate 1e-3, the noise 0.1 and the batch 256
+    below ours in median (the batch on every seed); the 400-300 policy changes its action the most of them; SB3's
+    DDPG with our settings ends below ours (5 seeds)."""
     import numpy as np
+
+    from bench.learners import HYPERPARAMETER_VARIANTS
 
     if not _readme_says("a screening**"):
         pytest.skip("the README does not read the screening")
     learners = json.loads(experiments.SUMMARY_PATH.read_text())["tasks"]["sand_paper_omega3.14"]["learners"]
-    names = ("ours_actor_lr_1e-3", "ours_hidden_400_300", "ours_noise_0.1")
-    assert all(sorted(learners[k]["seeds"]) == [1, 2, 3] for k in names)
+    names = tuple(HYPERPARAMETER_VARIANTS)
+    assert len(names) == 5 and all(sorted(learners[k]["seeds"]) == [1, 2, 3] for k in names)
     finals = {k: _seed_finals("sand_paper_omega3.14", k) for k in (*names, "ours")}
     ours_same_seeds = float(np.median([finals["ours"][seed] for seed in (1, 2, 3)]))
     median = {k: learners[k]["final_cm_per_s"]["median"] for k in names}
+
+    def better(k: str) -> int:
+        return sum(finals[k][seed] > finals["ours"][seed] for seed in (1, 2, 3))
+
     assert max(median, key=median.get) == "ours_hidden_400_300"
     assert round(learners["ours_hidden_400_300"]["final_fraction_of_reference"]["median"], 2) == 0.85
-    assert median["ours_hidden_400_300"] > ours_same_seeds
-    assert sum(finals["ours_hidden_400_300"][seed] > finals["ours"][seed] for seed in (1, 2, 3)) == 2
-    for k in ("ours_actor_lr_1e-3", "ours_noise_0.1"):
+    assert median["ours_hidden_400_300"] > median["ours_starts_100"] > ours_same_seeds
+    assert better("ours_hidden_400_300") == better("ours_starts_100") == 2
+    for k in ("ours_actor_lr_1e-3", "ours_noise_0.1", "ours_batch_256"):
         assert median[k] < ours_same_seeds, k
+    assert better("ours_batch_256") == 0
     steps = {k: np.median(learners[k]["final_largest_step_change"]) for k in (*names, "ours")}
     assert max(steps, key=steps.get) == "ours_hidden_400_300"
     assert learners["sb3_ddpg_matched"]["final_cm_per_s"]["median"] < learners["ours"]["final_cm_per_s"]["median"]
