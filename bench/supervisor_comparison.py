@@ -72,8 +72,9 @@ def course_runs() -> dict[str, Scenario]:
 
 def walk(scenario: Scenario, label: str, finish_x_m: float = FINISH_X_M, stop_s: float = STOP_S,
          window_m: tuple[float, float] | None = None) -> dict:
-    """Walk to the finish line: its time (NaN if not reached), the metrics, the gait changes; with `window_m`,
-    the time from the body's first reaching its start to its first reaching its end (NaN if not)."""
+    """Walk to the finish line: its time (None if not reached: JSON has no NaN), the metrics, the gait changes;
+    with `window_m`, the time from the body's first reaching its start to its first reaching its end (None if
+    not) and the supervisor's filtered velocity's minimum in between."""
     system = resolve(scenario)
     finish: dict[str, float] = {}
     reached: dict[float, float] = {}
@@ -102,9 +103,9 @@ def walk(scenario: Scenario, label: str, finish_x_m: float = FINISH_X_M, stop_s:
 
     result = run_scenario(system, stop_s, log=False, controller=watch)
     m = result.main_metrics
-    window = {"window_s": reached[window_m[1]] - reached[window_m[0]] if len(reached) == 2 else math.nan,
-              "window_min_filtered_velocity_m_per_s": slowest.get("v", math.nan)} if window_m else {}
-    return {"label": label, "finish_s": finish.get("t", math.nan), "distance_m": m.distance_m, **window,
+    window = {"window_s": reached[window_m[1]] - reached[window_m[0]] if len(reached) == 2 else None,
+              "window_min_filtered_velocity_m_per_s": slowest.get("v")} if window_m else {}
+    return {"label": label, "finish_s": finish.get("t"), "distance_m": m.distance_m, **window,
             "changes_s": changes, "gaits_after": gaits,
             "energy_j": m.mechanical_energy_j, "cost_of_transport": m.cost_of_transport, "fell": m.fell,
             "lateral_drift_cm": m.lateral_drift_m * 100, "gait_changes": len(changes),
@@ -297,16 +298,13 @@ def steep_substep() -> dict[str, object]:
     """The steep course's tripod alone, wave alone and supervisor at each of STEEP_SUB_STEPS_S, both mappings."""
     results: dict[str, dict[str, list[dict]]] = {}
     for mapping in MAPPINGS:
-        runs = {"tripod only": _fixed_gait(0), "wave only": _fixed_gait(2),
-                "supervisor, performance criterion": {"criterion": 1, "expected_velocity": mapping_table(mapping)}}
+        runs = _three_runs(mapping)
         for sub_step in STEEP_SUB_STEPS_S:
             walked = []
             for label, supervisor in runs.items():
                 scenario = scenario_variant(steep_variant(mapping, supervisor),
                                             {"components.robot.parameters.sub_step": sub_step})
                 r = walk(scenario, label, STEEP_FINISH_X_M, STEEP_STOP_S, CREST_WINDOW_M)
-                for key in ("finish_s", "window_s", "window_min_filtered_velocity_m_per_s"):
-                    r[key] = None if math.isnan(r[key]) else r[key]
                 walked.append({"label": label, "sub_step_s": sub_step, "finish_s": r["finish_s"],
                                "distance_m": r["distance_m"], "fell": r["fell"], "window_s": r["window_s"],
                                "gait_changes": r["gait_changes"], "regions": r["regions"]})
@@ -329,6 +327,17 @@ def substep_markdown(result: dict) -> str:
     return "\n".join(lines)
 
 
+def _performance(mapping: str, **changes: float) -> dict[str, object]:
+    """The supervisor's parameters for the performance criterion with `mapping`'s table (and `changes`)."""
+    return {"criterion": 1, "expected_velocity": mapping_table(mapping), **changes}
+
+
+def _three_runs(mapping: str) -> dict[str, dict[str, object]]:
+    """The sub-step study's and the variants' runs: the tripod alone, the wave alone, the supervisor."""
+    return {"tripod only": _fixed_gait(0), "wave only": _fixed_gait(2),
+            "supervisor, performance criterion": _performance(mapping)}
+
+
 def mapping_table(mapping: str) -> list[float]:
     """The committed expected-velocity table of `mapping` (bench/results/supervisor_expected_velocity.json)."""
     return json.loads(EXPECTED_RESULT.read_text())["mappings"][mapping]["expected_velocity_m_per_s"]
@@ -338,14 +347,13 @@ def steep_runs(mapping: str) -> dict[str, Scenario]:
     """Label -> scenario on the steep course with `mapping`: each gait alone (heading held), the supervisor's
     performance criterion with the mapping's table, and its incline criterion (the wave on ramps)."""
     runs = {f"{gait.name} only": steep_variant(mapping, _fixed_gait(gait.index)) for gait in GAITS}
-    runs["supervisor, performance criterion"] = steep_variant(
-        mapping, {"criterion": 1, "expected_velocity": mapping_table(mapping)})
+    runs["supervisor, performance criterion"] = steep_variant(mapping, _performance(mapping))
     runs["supervisor, incline criterion (wave on ramps)"] = steep_variant(mapping, {"criterion": 0})
     for name, values in SENSITIVITY.items():                 # the performance criterion's stall timing
         for value in values:
             unit = "m" if name == "retry_distance" else "s"
             runs[f"supervisor, performance criterion, {name} {value:g} {unit}"] = steep_variant(
-                mapping, {"criterion": 1, "expected_velocity": mapping_table(mapping), name: value})
+                mapping, _performance(mapping, **{name: value}))
     return runs
 
 
@@ -360,9 +368,6 @@ def steep_course() -> dict[str, object]:
     for mapping in MAPPINGS:
         results[mapping] = [walk(scenario, label, STEEP_FINISH_X_M, STEEP_STOP_S, CREST_WINDOW_M)
                             for label, scenario in steep_runs(mapping).items()]
-        for r in results[mapping]:                    # JSON has no NaN: null where the run did not get there
-            for key in ("finish_s", "window_s", "window_min_filtered_velocity_m_per_s"):
-                r[key] = None if math.isnan(r[key]) else r[key]
         for r in results[mapping]:
             print(mapping, r["label"], r["finish_s"], round(r["distance_m"], 2), r["gait_changes"], flush=True)
     return {"source": "python -m bench.supervisor_comparison --steep (scenarios/steep_hill_course.toml)",
@@ -399,13 +404,9 @@ def course_variants() -> dict[str, dict[str, list[dict]]]:
     for name, change in VARIANTS.items():
         regions, finish = steep_course_regions(**change)
         for mapping in MAPPINGS:
-            runs = {"tripod only": _fixed_gait(0), "wave only": _fixed_gait(2),
-                    "supervisor, performance criterion": {"criterion": 1,
-                                                          "expected_velocity": mapping_table(mapping)}}
             walked = [walk(steep_variant(mapping, supervisor, regions), label, finish, STEEP_STOP_S)
-                      for label, supervisor in runs.items()]
+                      for label, supervisor in _three_runs(mapping).items()]
             for r in walked:
-                r["finish_s"] = None if math.isnan(r["finish_s"]) else r["finish_s"]
                 r["finish_x_m"] = finish
             results.setdefault(name, {})[mapping] = walked
             print(name, mapping, [(r["label"], r["finish_s"]) for r in walked], flush=True)
@@ -553,8 +554,6 @@ def main() -> None:
         write_tables()
         return
     course = [walk(scenario, label) for label, scenario in course_runs().items()]
-    for r in course:                                  # JSON has no NaN: null where the run did not finish
-        r["finish_s"] = None if math.isnan(r["finish_s"]) else r["finish_s"]
     straight = straight_line()
     print(markdown(course, straight))
     args.json.write_text(json.dumps({"source": "python -m bench.supervisor_comparison", "course": course,

@@ -148,6 +148,11 @@ def best_gait(expected: list[float], allowed: list[bool], fallback: int) -> int:
     return fallback if best < 0 else best
 
 
+def start_gait(p: SupervisorParameters) -> int:
+    """The table's best gait on the level: where the performance criterion starts (model.c's start_gait)."""
+    return best_gait([expected_velocity(p, g, 0.0) for g in range(N_GAITS)], [True] * N_GAITS, 0)
+
+
 def performance_step(state: SupervisorState, p: SupervisorParameters, dt_s: float) -> None:
     """The performance criterion's decision for this step (after the filters; changes `state`)."""
     incline = -state.filtered_pitch
@@ -159,8 +164,8 @@ def performance_step(state: SupervisorState, p: SupervisorParameters, dt_s: floa
             state.failed_m[g] = max(0.0, state.failed_m[g] - advance)
             if state.failed_m[g] <= 0.0:
                 state.failed_s[g] = 0.0
-    if state.gait < 0:                      # the FMU chooses it at initialisation, on level ground
-        state.gait = best_gait([expected_velocity(p, g, 0.0) for g in range(N_GAITS)], [True] * N_GAITS, 0)
+    if state.gait < 0:                      # the FMU chooses it at initialisation
+        state.gait = start_gait(p)
     if state.in_mode_s < p.min_dwell_s:
         state.slow_s = 0.0
         return

@@ -49,8 +49,8 @@ static fmi3Status check_parameters(Instance *inst, const char *where) {
         }
     }
     if (!(v->line_lookahead > 0.0) || !(v->line_integral_gain >= 0.0) || !(v->retry_distance > 0.0)) {
-        shell_log(inst, fmi3Error, "logStatusError", "%s: line_lookahead and retry_distance must be positive, line_integral_gain >= 0",
-                  where);
+        shell_log(inst, fmi3Error, "logStatusError",
+                  "%s: line_lookahead and retry_distance must be positive, line_integral_gain >= 0", where);
         return fmi3Error;
     }
     if (!(v->stall_fraction >= 0.0 && v->stall_fraction < 1.0) || !(v->switch_margin >= 0.0)) {
@@ -82,6 +82,14 @@ static int best_gait(const double *expected, const int *allowed, int fallback) {
     return best < 0 ? fallback : best;
 }
 
+/* The table's best gait on the level: where the performance criterion starts (criterion.start_gait). */
+static int start_gait(const ModelVariables *v) {
+    double expected[N_GAITS];
+    const int all[N_GAITS] = {1, 1, 1};
+    for (int g = 0; g < N_GAITS; ++g) expected[g] = expected_velocity(v, g, 0.0);
+    return best_gait(expected, all, 0);
+}
+
 /* The performance criterion's decision for this step, after the filters (criterion.performance_step). */
 static void performance_step(const ModelVariables *v, ModelInternal *s, double step_s) {
     double expected[N_GAITS];
@@ -95,10 +103,7 @@ static void performance_step(const ModelVariables *v, ModelInternal *s, double s
             if (s->failed_m[g] <= 0.0) s->failed_s[g] = 0.0;
         }
     }
-    if (s->gait < 0) {
-        const int all[N_GAITS] = {1, 1, 1};
-        s->gait = best_gait(expected, all, 0);
-    }
+    if (s->gait < 0) s->gait = start_gait(v);     /* criterion switched to performance while running */
     if (s->in_mode_s < v->min_dwell) {
         s->slow_s = 0.0;
         return;
@@ -176,12 +181,9 @@ fmi3Status model_exit_initialization(Instance *inst) {
     s->last_gait = -1;
     s->crab_rad = 0.0;
     s->cross_track_m = 0.0;
-    if (inst->data.var.criterion == PERFORMANCE) {   /* the first step's choice (criterion.performance_step) */
-        double expected[N_GAITS];
-        const int all[N_GAITS] = {1, 1, 1};
-        for (int g = 0; g < N_GAITS; ++g) expected[g] = expected_velocity(&inst->data.var, g, 0.0);
+    if (inst->data.var.criterion == PERFORMANCE) {
         s->mode = EXPECTED;
-        s->gait = best_gait(expected, all, 0);
+        s->gait = start_gait(&inst->data.var);
     }
     inst->data.var.steer = 0.0;
     return model_update_outputs(inst);

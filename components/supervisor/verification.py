@@ -167,6 +167,7 @@ def performance_visited(inputs: np.ndarray, rows: np.ndarray, p: SupervisorParam
     gait, mode = rows[:, 0].astype(int), rows[:, 2].astype(int)
     incline = -np.degrees(rows[:, 4])
     changes = np.flatnonzero(np.diff(gait) != 0)
+    clamped, endings = _state_facts(inputs, p)
     by_table = [k for k in changes if mode[k] != FALLBACK and mode[k + 1] != FALLBACK
                 and expected_velocity(p, int(gait[k + 1]), math.radians(incline[k + 1]))
                 > (1 + p.switch_margin) * expected_velocity(p, int(gait[k]), math.radians(incline[k + 1]))]
@@ -181,33 +182,23 @@ def performance_visited(inputs: np.ndarray, rows: np.ndarray, p: SupervisorParam
                 (incline > 27.0).any() and not (gait[incline > 27.0] == 1).any()),
             "below the grid (clamped)": bool((incline < -25.0).any()),
             "steer at its limit": bool(np.isclose(np.abs(rows[:, 1]), p.steer_limit).any()),
-            "the line follower's crab estimate at its clamp": bool(
-                (np.abs(rows[:, 5]) > 0).all() and _crab_clamped(inputs, p)),
-            "marks run out by distance and by time": _mark_endings(inputs, p) == {"distance", "time"}}
+            "the line follower's crab estimate at its clamp": bool((np.abs(rows[:, 5]) > 0).all() and clamped),
+            "marks run out by distance and by time": endings == {"distance", "time"}}
 
 
-def _mark_endings(inputs: np.ndarray, p: SupervisorParameters) -> set[str]:
-    """How the marks of a run on `inputs` ran out: "distance" (retry_distance walked first) or "time" (criterion.py)."""
-    state, endings = SupervisorState(), set()
+def _state_facts(inputs: np.ndarray, p: SupervisorParameters) -> tuple[bool, set[str]]:
+    """From criterion.py's state on `inputs`, in one pass: whether the line follower's crab-angle estimate reaches
+    MAX_CRAB_RAD, and how the marks ran out ("distance": retry_distance walked first, or "time")."""
+    state, clamped, endings = SupervisorState(), False, set()
     for row in inputs:
         before = list(state.failed_s)
         step(state, p, float(row[0]), (float(row[1]), float(row[2]), float(row[3])), DT_S,
              (float(row[4]), float(row[5]), float(row[6])))
+        clamped = clamped or abs(state.crab_rad) >= MAX_CRAB_RAD
         for g in range(len(before)):
             if before[g] > 0.0 and state.failed_s[g] == 0.0:
                 endings.add("distance" if state.failed_m[g] == 0.0 else "time")
-    return endings
-
-
-def _crab_clamped(inputs: np.ndarray, p: SupervisorParameters) -> bool:
-    """Whether the line follower's crab-angle estimate reaches MAX_CRAB_RAD on `inputs` (criterion.py)."""
-    state = SupervisorState()
-    for row in inputs:
-        step(state, p, float(row[0]), (float(row[1]), float(row[2]), float(row[3])), DT_S,
-             (float(row[4]), float(row[5]), float(row[6])))
-        if abs(state.crab_rad) >= MAX_CRAB_RAD:
-            return True
-    return False
+    return clamped, endings
 
 
 def fmu_start(p: SupervisorParameters) -> dict[str, object]:
@@ -243,24 +234,24 @@ def visited_branches(inputs: np.ndarray, rows: np.ndarray, p: SupervisorParamete
             "yaw past +-180 deg": bool((np.abs(np.diff(inputs[:, 3])) > math.pi).any())}
 
 
+def _branch_check(fmu_path: Path, title: str, inputs: np.ndarray, p: SupervisorParameters,
+                  visited: Callable[[np.ndarray, np.ndarray, SupervisorParameters], dict[str, bool]]) -> Check:
+    """The FMU against criterion.py on `inputs` with `p`, and every branch `visited` names taken."""
+    ours, reference = fmu_run(fmu_path, inputs, fmu_start(p)), reference_run(inputs, p)
+    worst = float(np.abs(ours - reference).max())
+    branches = visited(inputs, reference, p)
+    return Check(title, f"{worst:.1e}; branches: " + ", ".join(k for k, v in branches.items() if v),
+                 "<= 1e-12, every branch", "the same criterion written twice; a branch reading the wrong parameter "
+                 "or taking the wrong way differs", worst <= 1e-12 and all(branches.values()),
+                 {"max": worst, **{k: int(v) for k, v in branches.items()}})
+
+
 def check_branches(fmu_path: Path) -> Iterator[Check]:
-    inputs, p = branch_inputs(), distinct_parameters()
-    ours, reference = fmu_run(fmu_path, inputs, fmu_start(p)), reference_run(inputs, p)
-    worst = float(np.abs(ours - reference).max())
-    branches = visited_branches(inputs, reference, p)
-    yield Check("FMU vs criterion.py with distinct parameters on a run through every branch (gait, steer, mode, "
-                "filters)", f"{worst:.1e}; branches: " + ", ".join(k for k, v in branches.items() if v),
-                "<= 1e-12, every branch", "the same criterion written twice; a branch reading the wrong parameter "
-                "or taking the wrong way differs", worst <= 1e-12 and all(branches.values()),
-                {"max": worst, **{k: int(v) for k, v in branches.items()}})
-    inputs, p = performance_branch_inputs(), performance_distinct_parameters()
-    ours, reference = fmu_run(fmu_path, inputs, fmu_start(p)), reference_run(inputs, p)
-    worst = float(np.abs(ours - reference).max())
-    branches = performance_visited(inputs, reference, p)
-    yield Check("performance criterion: FMU vs criterion.py with distinct parameters and table on a run through "
-                "every branch", f"{worst:.1e}; branches: " + ", ".join(k for k, v in branches.items() if v),
-                "<= 1e-12, every branch", "the same criterion written twice", worst <= 1e-12 and all(branches.values()),
-                {"max": worst, **{k: int(v) for k, v in branches.items()}})
+    yield _branch_check(fmu_path, "FMU vs criterion.py with distinct parameters on a run through every branch "
+                        "(gait, steer, mode, filters)", branch_inputs(), distinct_parameters(), visited_branches)
+    yield _branch_check(fmu_path, "performance criterion: FMU vs criterion.py with distinct parameters and table on "
+                        "a run through every branch", performance_branch_inputs(), performance_distinct_parameters(),
+                        performance_visited)
 
 
 def check_initial_gait(fmu_path: Path) -> Iterator[Check]:
