@@ -25,7 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench.learners import ABLATIONS, LEARNERS, RUNNERS
+from bench.learners import ABLATIONS, HYPERPARAMETER_VARIANTS, LEARNERS, RUNNERS
 from bench.learning_stats import MIN_STAY, censored_episodes, episodes_to, over_seeds, stays_from
 from bench.learning_tasks import RESULTS_DIR, ROOT, TASKS, task, task_actions
 
@@ -289,8 +289,6 @@ def write_summary() -> dict:
 
     summary = summarise()
     _write_atomically(SUMMARY_PATH, json.dumps(summary, indent=1, default=float))
-    from bench.learners import HYPERPARAMETER_VARIANTS
-
     for name, t in summary["tasks"].items():
         if t["learners"]:
             plot_task(name, t, [k for k in t["learners"] if k not in HYPERPARAMETER_VARIANTS])
