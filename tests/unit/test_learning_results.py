@@ -255,3 +255,23 @@ def test_the_readmes_reading_of_the_hyperparameter_screening_holds():
     steps = {k: np.median(learners[k]["final_largest_step_change"]) for k in (*names, "ours")}
     assert max(steps, key=steps.get) == "ours_hidden_400_300"
     assert learners["sb3_ddpg_matched"]["final_cm_per_s"]["median"] < learners["ours"]["final_cm_per_s"]["median"]
+
+
+def test_the_long_runs_readme_block_is_its_result_file():
+    from bench import learning_long_run as long_run
+
+    block = doc_blocks.block(long_run.README, "learning", "long-run")
+    assert block is not None, "learning/README.md has no long-run block"
+    runs = sorted(RESULTS_DIR.glob("*/long_run.json"))
+    if not runs:
+        assert block.strip() == "(not run yet)", "the README reports a long run that has no result file"
+        return
+    assert len(runs) == 1, "the README has one long-run block"
+    run = json.loads(runs[0].read_text())
+    summary = long_run.summarise(run, long_run._reference(run["task"]))
+    assert block.strip() == long_run.markdown(run["task"], run, summary).strip(), \
+        f"learning/README.md's long-run block differs from {runs[0]}: python -m bench.learning_long_run " \
+        f"{run['task']} --summary-only"
+    assert [g["block"] for g in run["greedy"]] == list(range(run["evaluate_every_blocks"], run["blocks"] + 1,
+                                                              run["evaluate_every_blocks"]))
+    assert run["training"][-1]["global_step"] <= run["blocks"] * run["block_steps"]
