@@ -10,6 +10,7 @@ from pathlib import Path
 
 from rich.markup import escape
 from rich.table import Table
+from rich.text import Text
 
 from components.errors import HexapodError
 from cosim.versions import package_version
@@ -92,6 +93,7 @@ def _checks_table(name: str, checks: list) -> Table:
     for column in ("check", "value", "tolerance", "source", "pass"):
         table.add_column(column, overflow="fold")
     for check in checks:
-        mark = "[blue]info[/]" if check.informational else "[green]pass[/]" if check.passed else "[red]FAIL[/]"
+        mark = (Text("info", style="blue") if check.informational else Text("pass", style="green") if check.passed
+                else Text("FAIL", style="bold red"))
         table.add_row(check.name, check.value, check.tolerance, check.source, mark)
     return table

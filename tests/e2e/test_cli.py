@@ -60,6 +60,7 @@ def test_verify_leg_mapping_as_a_user_types_it(tmp_path: Path, robot_fmu_path):
     assert result.returncode == 0, result.stdout + result.stderr
     checks = json.loads(out.read_text())["components"]["leg_mapping"]["checks"]
     assert len(checks) == 6 and all(c["passed"] for c in checks)
+    assert "pass" in result.stdout and "[green]" not in result.stdout and "[/]" not in result.stdout  # no raw markup
 
 
 def test_verify_robot_passes_and_writes_json(tmp_path: Path, cpg_fmu_path, robot_fmu_path):
