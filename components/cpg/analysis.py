@@ -143,10 +143,12 @@ def network_rhs_function(params: CpgParameters, coefficient_override: np.ndarray
 
 
 def network_orbit(params: CpgParameters) -> PeriodicOrbit:
-    """Shooting for the 36-state network from its gait pattern; section y_hip1 = its pattern value."""
+    """Shooting for the 36-state network from its gait pattern; the section fixes whichever of hip 1's x and y
+    is nearer zero there (the one crossing fastest: at an extremum the flow is tangent to the section)."""
     guess = numeric_pattern(params)[:N_NETWORK_STATES]
+    section = 1 if abs(guess[1]) <= abs(guess[0]) else 0
     return find_periodic_orbit(network_rhs_function(params), guess, 2 * math.pi / params.omega_rad_per_s,
-                               phase_index=1)
+                               phase_index=section)
 
 
 def body_layer_largest_modulus(orbit: PeriodicOrbit) -> float:

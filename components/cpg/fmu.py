@@ -36,6 +36,10 @@ RK4_STABILITY_LIMIT = 2.78
 #: over the same time. Chosen so that every change locks within 5 deg in under 4 s (two cycles): 1.95-2.62 s.
 TRANSITION_TIME_S = 1.0
 TRANSITION_COUPLING = 10.0
+#: During a gait transition the shaped signals change at most this fast, in q_ref's units (rad/s through
+#: q_gain); after it, the lag closes at the same rate (README, "Gait transitions"). The servos' no-load speed
+#: (AX-12A at 7.4 V, components/robot/servo.py): a transition asks no joint to move faster than its servo can.
+TRANSITION_RATE_LIMIT_RAD_PER_S = 3.81
 
 
 def variables() -> tuple[Variable, ...]:
@@ -46,7 +50,7 @@ def variables() -> tuple[Variable, ...]:
                  start=d.mu, min=0.0, max=10.0),
         Variable("phi_hk", "Float64", "input", "continuous", "hip-to-knee phase (DDPG action)",
                  unit="rad", start=d.phi_hk_rad, min=-2 * math.pi, max=2 * math.pi),
-        Variable("gait", "Int32", "input", "discrete", "0 tripod, 1 quadruped, 2 wave (five-leg support)",
+        Variable("gait", "Int32", "input", "discrete", "0 tripod, 1 quadruped, 2 wave (five-leg support), 3 mirror quadruped (ours)",
                  start=0, min=0, max=len(GAITS) - 1),
         Variable("mu_body", "Float64", "input", "continuous", "body-layer (hip) amplitude (an extended action)",
                  start=d.mu_body, min=0.0, max=10.0),
@@ -69,6 +73,10 @@ def variables() -> tuple[Variable, ...]:
         Variable("transition_coupling", "Float64", "parameter", "tunable",
                  "the coupling during a transition (k otherwise), easing back to k over transition_time",
                  start=TRANSITION_COUPLING, min=0.0),
+        Variable("transition_rate_limit", "Float64", "parameter", "tunable",
+                 "during a gait transition q_ref changes at most this fast (the shaped signals at this over "
+                 "|q_gain|); afterwards the lag closes at this rate", unit="rad/s",
+                 start=TRANSITION_RATE_LIMIT_RAD_PER_S, min=0.0),
         Variable("limb_relock", "Boolean", "parameter", "tunable",
                  "while the limbs are off their pattern (a new phi_hk), raise their coupling to transition_coupling",
                  start=True),
@@ -128,6 +136,7 @@ def layout_header() -> str:
         f"#define N_NETWORK_STATES {N_NETWORK_STATES}",
         f"#define N_STEP_STATES {N_STEP_STATES}",
         f"#define N_COEFFICIENTS {N_COEFFICIENTS}",
+        f"#define N_JOINTS {N_JOINTS}",
         f"#define N_GAITS {len(GAITS)}",
         f"#define N_TOPOLOGIES {len(TOPOLOGIES)}",
         f"#define CASADI_SZ_ARG {sz_arg}", f"#define CASADI_SZ_RES {sz_res}",

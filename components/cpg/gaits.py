@@ -101,7 +101,18 @@ WAVE = Gait(
     source="ours (the paper names the five-leg-support gait, Sec. 3, but gives no table)",
 )
 
-GAITS: tuple[Gait, ...] = (TRIPOD, QUADRUPED, WAVE)
+#: Table 4's quadruped has no mirror image that is a time shift of itself, so it crabs (the stroke-and-gaits
+#: issue: 30 cm and -27 deg in 20 s on flat ground). Ours: four phases whose left/right mirror (legs 1<->6, 2<->5,
+#: 3<->4) is the same pattern half a cycle later, a back-to-front wave on each side (RR, MR, FR; ML, FL, RL).
+MIRROR_QUADRUPED = Gait(
+    name="mirror_quadruped", index=3,
+    hip_phase_deg=(90, 180, 0, 180, 0, 270),
+    matrix_turns=None,
+    duty_factor=0.75,
+    source="ours (a mirror-symmetric four-phase pattern beside Table 4's): sets {3,5}, {6}, {2,4}, {1} in turn",
+)
+
+GAITS: tuple[Gait, ...] = (TRIPOD, QUADRUPED, WAVE, MIRROR_QUADRUPED)
 GAIT_BY_NAME: dict[str, Gait] = {g.name: g for g in GAITS}
 TOPOLOGIES: tuple[str, ...] = ("paper", "all")
 

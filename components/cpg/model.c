@@ -6,7 +6,6 @@
 #include "fmi3_shell.h"
 #include "cpg_casadi.h"
 
-#define N_JOINTS_OUT ((int)(sizeof(((ModelVariables *)0)->q_ref) / sizeof(double)))
 
 typedef int (*CasadiFunction)(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w,
                               int mem);
@@ -21,10 +20,12 @@ static fmi3Status check_parameters(Instance *inst, const char *where) {
     const ModelVariables *v = &inst->data.var;
     double mu_max = fmax(v->mu, v->mu_body * (1.0 + fabs(v->steer)));
     double rate = 2.0 * fmax(v->alpha, v->beta) * mu_max * mu_max;
-    if (!(fabs(v->steer) <= 0.5) || !(v->transition_time >= 0.0) || !(v->transition_coupling >= 0.0)) {
+    if (!(fabs(v->steer) <= 0.5) || !(v->transition_time >= 0.0) || !(v->transition_coupling >= 0.0) ||
+        !(v->transition_rate_limit > 0.0)) {
         shell_log(inst, fmi3Error, "logStatusError",
-                  "%s: steer (%g) must be within +-0.5, transition_time (%g) and transition_coupling (%g) >= 0",
-                  where, v->steer, v->transition_time, v->transition_coupling);
+                  "%s: steer (%g) must be within +-0.5, transition_time (%g) and transition_coupling (%g) >= 0, "
+                  "transition_rate_limit (%g) > 0",
+                  where, v->steer, v->transition_time, v->transition_coupling, v->transition_rate_limit);
         return fmi3Error;
     }
     if (!(v->omega > 0.0) || !(v->alpha > 0.0) || !(v->beta > 0.0) || !(v->mu_body > 0.0) ||
@@ -212,11 +213,41 @@ static double hip_phase_error(const ModelVariables *v, const ModelInternal *s) {
     return worst;
 }
 
+/* The network's shaped signals at state z (before any rate limit). */
+static void network_signals(const double *z, double signals[N_JOINTS]) {
+    const double *arg[1] = {z};
+    double *res[1] = {signals};
+    call(cpg_signals, arg, res);
+}
+
+/* The rate limit of a gait transition, over one communication step of step_s: while a transition is under way
+ * the signals given out move at most transition_rate_limit / |q_gain| per second towards the network's (so
+ * q_ref at most transition_rate_limit); otherwise their lag to the network closes at that rate. */
+static void limit_signal_rate(const ModelVariables *v, ModelInternal *s, const double before[N_JOINTS],
+                              int in_transition, double step_s) {
+    double after[N_JOINTS];
+    int j;
+    network_signals(s->z, after);
+    for (j = 0; j < N_JOINTS; j++) {
+        const double gain = fabs(v->q_gain[j]);
+        const double most = gain > 0.0 ? v->transition_rate_limit * step_s / gain : INFINITY;
+        if (in_transition) {
+            const double given = before[j] + s->signal_gap[j];
+            double change = after[j] - given;
+            if (change > most) change = most;
+            if (change < -most) change = -most;
+            s->signal_gap[j] = given + change - after[j];
+        } else if (fabs(s->signal_gap[j]) <= most) {
+            s->signal_gap[j] = 0.0;
+        } else {
+            s->signal_gap[j] -= s->signal_gap[j] > 0.0 ? most : -most;
+        }
+    }
+}
+
 fmi3Status model_update_outputs(Instance *inst) {
     ModelVariables *v = &inst->data.var;
     ModelInternal *s = &inst->data.internal;
-    const double *arg[3] = {s->z, v->q_offset, v->q_gain};
-    double *res[1] = {v->q_ref};
     int o;
     for (o = 0; o < N_NETWORK_STATES / 2; o++) {
         v->x[o] = s->z[2 * o];
@@ -226,13 +257,12 @@ fmi3Status model_update_outputs(Instance *inst) {
     v->hip_phase_error = hip_phase_error(v, s);
     v->limb_phase_error = limb_phase_error(v, s);
     v->in_transition = s->transition_elapsed >= 0.0;
-    call(cpg_outputs, arg, res);
-    {
-        const double *signal_arg[1] = {s->z};
-        double *signal_res[1] = {v->signals};
-        call(cpg_signals, signal_arg, signal_res);
+    network_signals(s->z, v->signals);
+    for (o = 0; o < N_JOINTS; o++) {
+        v->signals[o] += s->signal_gap[o];
+        v->q_ref[o] = v->q_offset[o] + v->q_gain[o] * v->signals[o];
     }
-    for (o = 0; o < N_JOINTS_OUT; o++) {
+    for (o = 0; o < N_JOINTS; o++) {
         if (!isfinite(v->q_ref[o])) {
             shell_log(inst, fmi3Error, "logStatusError", "computing the outputs: q_ref[%d] is not finite at t = %g s",
                       o, inst->data.time);
@@ -256,6 +286,7 @@ fmi3Status model_exit_initialization(Instance *inst) {
     s->limb_boost = 0.0;
     s->limb_ease_elapsed = -1.0;
     s->limb_locked = 0;
+    memset(s->signal_gap, 0, sizeof(s->signal_gap));
     if (v->start_on_pattern) {
         const double *arg[7] = {GAIT_HIP_PHASE_RAD[v->gait], &v->phi_hk, &v->phi_ka, &v->mu_body, &v->mu, &duty,
                                 &v->steer};
@@ -277,9 +308,12 @@ fmi3Status model_do_step(Instance *inst, double step_s) {
     ModelVariables *v = &inst->data.var;
     ModelInternal *s = &inst->data.internal;
     long n, i, n_sub;
-    double h, z_next[N_STEP_STATES];
+    double h, z_next[N_STEP_STATES], signals_before[N_JOINTS];
+    int in_transition;
     if (check_parameters(inst, "fmi3DoStep") != fmi3OK) return fmi3Error;
     if (v->gait != s->gait_now) start_transition(inst);
+    in_transition = s->transition_elapsed >= 0.0;
+    network_signals(s->z, signals_before);
     n_sub = (long)ceil(step_s / v->integrator_step - 1e-9);
     if (n_sub < 1) n_sub = 1;
     h = step_s / (double)n_sub;
@@ -292,6 +326,7 @@ fmi3Status model_do_step(Instance *inst, double step_s) {
         if (s->transition_elapsed >= 0.0) advance_transition(v, s, h);
         advance_limb_relock(v, s, h);
     }
+    limit_signal_rate(v, s, signals_before, in_transition || s->transition_elapsed >= 0.0, step_s);
     for (n = 0; n < N_STEP_STATES; n++) {
         if (!isfinite(s->z[n])) {
             shell_log(inst, fmi3Error, "logStatusError", "fmi3DoStep: state %ld is not finite at t = %g s",

@@ -22,6 +22,8 @@ typedef struct {
     double limb_ease_elapsed;         /* s since it began to ease back; < 0: held (or idle at weight 0) */
     int limb_locked;                  /* idle and on the pattern of limb_locked_phase: nothing to check */
     double limb_locked_phase[2];      /* phi_hk, phi_ka when it locked */
+    /* the rate limit of a gait transition: the signals given out minus the network's (0 but after one) */
+    double signal_gap[N_JOINTS];
 } ModelInternal;
 
 #endif

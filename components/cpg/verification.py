@@ -202,6 +202,36 @@ def check_table4() -> Iterator[Check]:
     yield from check_rotation_sign()
 
 
+def mirror_shifts_deg(gait: str) -> np.ndarray:
+    """Shape (6,): the left/right mirror image's phase (legs 1<->6, 2<->5, 3<->4) minus each leg's own, 0..360. A
+    pattern whose mirror image is itself some time later has all six equal."""
+    theta = np.array(GAIT_BY_NAME[gait].hip_phase_deg, dtype=float)
+    return (theta[::-1] - theta) % 360.0
+
+
+def check_mirror_symmetry(fmu_path: Path) -> Iterator[Check]:
+    """The stroke-and-gaits issue, item 4: Table 4's quadruped is not its own mirror image at any time shift (so it
+    crabs); ours is, half a cycle later, and the FMU's shaped signals show it."""
+    ours, table4 = mirror_shifts_deg("mirror_quadruped"), mirror_shifts_deg("quadruped")
+    yield Check("mirror quadruped (ours): its mirror image is itself half a cycle later; Table 4's is not",
+                f"mirror - own phase: ours {_degrees(ours)} deg; Table 4's quadruped {_degrees(table4)} deg",
+                "ours all 180; Table 4's not all equal", "gaits.py; stroke-and-gaits issue, 4",
+                bool(np.all(ours == 180.0)) and np.ptp(table4) > 0.0, {"ours": ours.tolist(),
+                                                                        "table4": table4.tolist()})
+    half = 100                                   # omega = pi: a 2 s cycle, sampled every 10 ms
+    with FmuInstance(fmu_path, "cpg_mirror") as cpg:
+        cpg.initialize(0.0, {"gait": GAIT_BY_NAME["mirror_quadruped"].index, "omega": math.pi})
+        signals = []                             # each leg's hip sweep, knee lift, ankle fold (forward for every leg)
+        for n in range(1, 7 * half + 1):         # the first two cycles settle the radii (coupling adds to r^2)
+            cpg.do_step_to(n * 0.01)
+            signals.append(cpg.get("signals").reshape(6, 3))
+    signal = np.array(signals)[4 * half:]        # shape (3 half cycles, 6, 3)
+    worst = float(np.max(np.abs(signal[half:] - signal[:2 * half, ::-1])))
+    yield Check("mirror quadruped FMU: each leg's signals are its mirror leg's half a cycle earlier (omega = pi)",
+                f"max difference {worst:.1e} rad over 2 cycles", "< 1e-6 rad", "gaits.py; the FMU's own pattern",
+                worst < 1e-6, {"max_difference_rad": worst})
+
+
 def simulate_hip_phases(p: np.ndarray, z0: np.ndarray, duration_s: float) -> np.ndarray:
     """Hip phases relative to leg 1 (deg, 0..360), shape (6,), after `duration_s` of the CasADi RK4 step at 1 ms."""
     steps_per_call = 1000
@@ -242,7 +272,8 @@ def _degrees(values: np.ndarray) -> str:
 
 def check_fmu_phase_locking(fmu_path: Path) -> Iterator[Check]:
     rng = np.random.default_rng(2021)
-    cases = [("tripod", math.pi / 2), ("quadruped", math.pi / 2), ("wave", math.pi / 2), ("tripod", math.pi / 3)]
+    cases = [("tripod", math.pi / 2), ("quadruped", math.pi / 2), ("wave", math.pi / 2),
+             ("mirror_quadruped", math.pi / 2), ("tripod", math.pi / 3)]
     for gait, phi_hk in cases:
         params = CpgParameters(gait=gait, phi_hk_rad=phi_hk)
         start = _perturbed_pattern(params, rng, phase_sd_deg=20.0)
@@ -340,11 +371,12 @@ def check_gait_transition(fmu_path: Path) -> Iterator[Check]:
 
 def transition_times(fmu_path: Path, start: dict | None = None, tolerance_deg: float = 5.0,
                      after_s: float = 15.0) -> dict[str, dict[str, float]]:
-    """Every gait change (6 pairs) at t = 5 s: the time until the hips' relative phases and the limbs' phases are
-    within tolerance of the new pattern (and stay), and the largest q_ref change per 10 ms around it."""
+    """Every gait change (all ordered pairs) at t = 5 s: the time until the hips' relative phases and the limbs'
+    phases are within tolerance of the new pattern (and stay), and the largest q_ref change per 10 ms while the
+    transition is under way."""
     results: dict[str, dict[str, float]] = {}
-    for a in range(3):
-        for b in range(3):
+    for a in range(len(GAITS)):
+        for b in range(len(GAITS)):
             if a == b:
                 continue
             with FmuInstance(fmu_path, "cpg_transition_time") as cpg:
@@ -355,7 +387,8 @@ def transition_times(fmu_path: Path, start: dict | None = None, tolerance_deg: f
                         cpg.set("gait", b)
                     cpg.do_step_to(n * 0.01)
                     q_ref = cpg.get("q_ref")
-                    jump = max(jump, float(np.abs(q_ref - previous).max()))
+                    if n >= 500 and cpg.get("in_transition"):
+                        jump = max(jump, float(np.abs(q_ref - previous).max()))
                     previous = q_ref
                     error = math.degrees(max(float(cpg.get("hip_phase_error")), float(cpg.get("limb_phase_error"))))
                     if n >= 500:
@@ -370,24 +403,27 @@ def check_fast_transitions(fmu_path: Path) -> Iterator[Check]:
     fast = transition_times(fmu_path)
     bare = transition_times(fmu_path, {"transition_time": 0.0})
     worst = max(r["lock_s"] for r in fast.values())
-    yield Check("gait transitions: hips and limbs within 5 deg of the new pattern (all six changes)",
+    yield Check(f"gait transitions: hips and limbs within 5 deg of the new pattern (all {len(fast)} changes)",
                 ", ".join(f"{k} {v['lock_s']:.2f} s" for k, v in fast.items()) + "; bare CPG: "
                 + ", ".join(f"{k} {v['lock_s']:.1f}" for k, v in bare.items()) + " s",
                 "< 4 s (two cycles)", "gait-transition issue, 2", worst < 4.0,
                 {"fast": fast, "bare": bare})
-    step_bound = 0.1
+    step_bound = fmu.TRANSITION_RATE_LIMIT_RAD_PER_S * 0.01
     largest = max(r["largest_step_rad"] for r in fast.values())
-    yield Check("gait transitions: q_ref continuous (largest change per 10 ms)", f"{largest:.4f} rad",
-                f"< {step_bound} rad (steady walking: up to 0.038)", "gait-transition issue, 2 (no jump)",
-                largest < step_bound, {"largest_step_rad": largest})
+    yield Check("gait transitions: q_ref's largest change per 10 ms while under way", f"{largest:.4f} rad",
+                f"<= {step_bound:.4f} rad (transition_rate_limit {fmu.TRANSITION_RATE_LIMIT_RAD_PER_S} rad/s)",
+                "stroke-and-gaits issue, 5 (no jump)", largest <= step_bound * (1 + 1e-9),
+                {"largest_step_rad": largest})
 
 
-def largest_q_ref_step(fmu_path: Path, start: dict[str, object], changes: dict[str, object],
-                       at_s: float = 3.0, duration_s: float = 10.0) -> float:
-    """The largest |q_ref| change per 10 ms from `at_s` on, after setting `changes` there (rad)."""
+def q_ref_steps(fmu_path: Path, start: dict[str, object], changes: dict[str, object], at_s: float = 3.0,
+                duration_s: float = 10.0) -> dict[str, float]:
+    """After setting `changes` at `at_s`: q_ref's largest change per 10 ms while a gait transition is under way,
+    and after it (rad), and the time it was under way (s)."""
+    steps = {"during": 0.0, "after": 0.0, "under_way_s": 0.0}
     with FmuInstance(fmu_path, "cpg_q_ref_rate") as cpg:
         cpg.initialize(0.0, dict(start))
-        previous, largest = cpg.get("q_ref"), 0.0
+        previous = cpg.get("q_ref")
         for n in range(1, round(duration_s / 0.01) + 1):
             if n == round(at_s / 0.01):
                 for name, value in changes.items():
@@ -395,36 +431,60 @@ def largest_q_ref_step(fmu_path: Path, start: dict[str, object], changes: dict[s
             cpg.do_step_to(n * 0.01)
             q_ref = cpg.get("q_ref")
             if n >= round(at_s / 0.01):
-                largest = max(largest, float(np.abs(q_ref - previous).max()))
+                key = "during" if cpg.get("in_transition") else "after"
+                steps[key] = max(steps[key], float(np.abs(q_ref - previous).max()))
+                steps["under_way_s"] += 0.01 if key == "during" else 0.0
             previous = q_ref
-    return largest
+    return steps
+
+
+def largest_q_ref_step(fmu_path: Path, start: dict[str, object], changes: dict[str, object],
+                       at_s: float = 3.0, duration_s: float = 10.0) -> float:
+    """The largest |q_ref| change per 10 ms from `at_s` on, after setting `changes` there (rad)."""
+    steps = q_ref_steps(fmu_path, start, changes, at_s, duration_s)
+    return max(steps["during"], steps["after"])
+
+
+def steady_q_ref_step(fmu_path: Path, inputs: dict[str, object]) -> float:
+    """q_ref's largest change per 10 ms walking on `inputs`' gait from its pattern, no change (rad)."""
+    return largest_q_ref_step(fmu_path, inputs, {}, at_s=1.0, duration_s=5.0)
+
+
+#: Where the action-range check changes gait (the learner's mu range, every quarter of phi_hk, steer to the
+#: supervisor's 0.3; each gait to the next and to the one after, so every gait is left and entered twice).
+RATE_CHECK_STARTS = tuple({"mu": mu, "phi_hk": phi, "steer": steer} for mu in (0.5, 3.0) for steer in (0.0, 0.3)
+                          for phi in (0.0, math.pi / 2, math.pi, -math.pi / 2))
 
 
 def check_q_ref_rate_across_the_action_range(fmu_path: Path) -> Iterator[Check]:
-    """The stroke-and-gaits issue, item 5: q_ref's change per 10 ms across the learner's action range (mu 0.5-3,
-    phi_hk, steer up to the supervisor's 0.3), for gait changes and for a step of the action itself. Reported, not
-    judged: the rate is not bounded yet (the steps of mu reach far beyond the 0.1 rad the transition check holds
-    gait changes at the defaults to; the fix, ramping the targets, changes the learning runs)."""
-    gait_changes = {}
-    for mu in (0.5, 3.0):
-        for steer in (0.0, 0.3):
-            gait_changes[(mu, steer)] = max(
-                largest_q_ref_step(fmu_path, {"gait": a, "mu": mu, "phi_hk": 0.0, "steer": steer}, {"gait": b})
-                for a, b in ((0, 1), (1, 2), (2, 0)))
+    """The stroke-and-gaits issue, item 5: q_ref's change per 10 ms across the action range for every gait change:
+    under way, at most transition_rate_limit; after it, at most the new gait's own steady largest change plus
+    what closes the lag (the limit again). A step of the action itself (mu 0.5 -> 3) is reported: the limit is a
+    transition's, and a learner's actions reach the CPG as the paper's do."""
+    n = len(GAITS)
+    pairs = [(a, (a + d) % n) for a in range(n) for d in (1, 2)]
+    bound = fmu.TRANSITION_RATE_LIMIT_RAD_PER_S * 0.01
+    during = after_excess = under_way = 0.0
+    for start in RATE_CHECK_STARTS:
+        for a, b in pairs:
+            steps = q_ref_steps(fmu_path, {"gait": a, **start}, {"gait": b})
+            own = steady_q_ref_step(fmu_path, {"gait": b, **start})
+            during = max(during, steps["during"])
+            after_excess = max(after_excess, steps["after"] - own)
+            under_way = max(under_way, steps["under_way_s"])
+    cases = len(RATE_CHECK_STARTS) * len(pairs)
+    yield Check(f"q_ref change per 10 ms in gait changes across the action range ({cases} changes)",
+                f"under way at most {during:.4f} rad; after, at most {after_excess:.4f} rad above the new gait's own "
+                f"steady largest change; under way at most {under_way:.2f} s",
+                f"<= {bound:.4f} rad each (transition_rate_limit x 10 ms)", "stroke-and-gaits issue, 5",
+                during <= bound * (1 + 1e-9) and after_excess <= bound * (1 + 1e-9),
+                {"during_rad": during, "after_excess_rad": after_excess, "under_way_s": under_way, "cases": cases})
     action_steps = {"mu 0.5 -> 3": largest_q_ref_step(fmu_path, {"mu": 0.5, "phi_hk": 0.0}, {"mu": 3.0}),
-                    "mu 2 -> 3 and phi_hk 90 -> 0 deg with a gait change": max(
-                        largest_q_ref_step(fmu_path, {"gait": a, "mu": 2.0, "phi_hk": math.pi / 2},
-                                           {"mu": 3.0, "phi_hk": 0.0, "gait": b})
-                        for a in range(3) for b in range(3) if a != b),
                     "phi_hk 90 -> -90 deg": largest_q_ref_step(fmu_path, {"mu": 3.0, "phi_hk": math.pi / 2},
                                                                {"phi_hk": -math.pi / 2})}
-    yield Check("q_ref change per 10 ms across the action range (reported: not bounded yet)",
-                "gait changes: " + ", ".join(f"mu {mu:g} steer {steer:g} {v:.3f}"
-                                             for (mu, steer), v in gait_changes.items())
-                + "; action steps: " + ", ".join(f"{k} {v:.3f}" for k, v in action_steps.items()) + " rad",
-                "information", "stroke-and-gaits issue, 5", None,
-                {"gait_changes": {f"mu {mu:g} steer {steer:g}": v for (mu, steer), v in gait_changes.items()},
-                 "action_steps": action_steps})
+    yield info("q_ref change per 10 ms after a step of the action (no gait change: not limited)",
+               ", ".join(f"{k} {v:.3f}" for k, v in action_steps.items()) + " rad",
+               "reported (the paper's CPG response to its action)", "stroke-and-gaits issue, 5", action_steps)
 
 
 def limb_relock_time(fmu_path: Path, relock: bool, tolerance_deg: float = 5.0, after_s: float = 200.0) -> dict:
@@ -487,6 +547,7 @@ def all_checks(fmu_path: Path, basin_samples: int = 40,
         ("FMU vs CasADi", lambda: check_fmu_against_casadi(fmu_path)),
         ("unstable cases", check_unstable_cases),
         ("Table 4 and rotation sign", check_table4),
+        ("mirror-symmetric quadruped", lambda: check_mirror_symmetry(fmu_path)),
         ("gait transitions", lambda: check_gait_transition(fmu_path)),
         ("fast gait transitions", lambda: check_fast_transitions(fmu_path)),
         ("limb relock", lambda: check_limb_relock(fmu_path)),

@@ -36,17 +36,20 @@ from dataclasses import dataclass, field
 EASY, CLIMB, SLOW, EXPECTED, FALLBACK = 0, 1, 2, 3, 4
 MODE_NAMES = ("easy", "climb", "slow", "expected", "fallback")
 INCLINE, PERFORMANCE = 0, 1                #: the two criteria
-N_GAITS, N_INCLINES = 3, 5
+#: The CPG's gaits (components/cpg/gaits.py; a test holds the two equal): tripod, quadruped, wave, mirror quadruped.
+GAIT_NAMES = ("tripod", "quadruped", "wave", "mirror_quadruped")
+N_GAITS, N_INCLINES = len(GAIT_NAMES), 5
 MAX_CRAB_RAD = math.pi / 4                 #: the line follower's crab-angle estimate is held within +-45 deg
 #: Inclines of the expected-velocity table (deg, uphill positive).
 INCLINE_GRID_DEG = (-28.0, -14.0, 0.0, 14.0, 28.0)
-#: Expected forward velocity (world x, m/s) per gait (tripod, quadruped, wave) at INCLINE_GRID_DEG, at the CPG's
+#: Expected forward velocity (world x, m/s) per gait (GAIT_NAMES) at INCLINE_GRID_DEG, at the CPG's
 #: default command with the joint mapping, heading held, mu 1.0, measured on course (`python -m
 #: bench.supervisor_comparison --expected`; bench/results/supervisor_expected_velocity.json; a test holds these to
 #: it). 0 where the gait never got onto the incline.
 EXPECTED_VELOCITY_M_PER_S = (0.0649, 0.0823, 0.0755, 0.0454, 0.0176,
-                             0.0687, 0.06, 0.053, 0.0367, 0.0,
-                             0.0567, 0.0538, 0.0533, 0.0426, 0.0178)
+                             0.0681, 0.06, 0.053, 0.0367, 0.0,
+                             0.0567, 0.0538, 0.0533, 0.0426, 0.0178,
+                             0.0684, 0.0689, 0.0604, 0.0477, 0.0)
 
 
 @dataclass(frozen=True)

@@ -5,8 +5,6 @@
 
 enum { EASY = 0, CLIMB = 1, SLOW = 2, EXPECTED = 3, FALLBACK = 4 };
 enum { INCLINE = 0, PERFORMANCE = 1 };
-#define N_GAITS 3
-#define N_INCLINES 5
 
 static double wrap(double angle) { return atan2(sin(angle), cos(angle)); }
 static double clamp(double x, double limit) { return x > limit ? limit : (x < -limit ? -limit : x); }
@@ -23,10 +21,10 @@ static fmi3Status check_parameters(Instance *inst, const char *where) {
                   v->climb_pitch_off, v->climb_pitch_on);
         return fmi3Error;
     }
-    if (v->easy_gait < 0 || v->easy_gait > 2 || v->climb_gait < 0 || v->climb_gait > 2 || v->slow_gait < 0 ||
-        v->slow_gait > 2 || !(v->steer_limit >= 0.0 && v->steer_limit <= 0.5)) {
-        shell_log(inst, fmi3Error, "logStatusError", "%s: gaits must be 0, 1 or 2 and steer_limit within 0..0.5",
-                  where);
+    if (v->easy_gait < 0 || v->easy_gait >= N_GAITS || v->climb_gait < 0 || v->climb_gait >= N_GAITS ||
+        v->slow_gait < 0 || v->slow_gait >= N_GAITS || !(v->steer_limit >= 0.0 && v->steer_limit <= 0.5)) {
+        shell_log(inst, fmi3Error, "logStatusError", "%s: gaits must be 0 to %d and steer_limit within 0..0.5",
+                  where, N_GAITS - 1);
         return fmi3Error;
     }
     if (v->criterion != INCLINE && v->criterion != PERFORMANCE) {
@@ -85,7 +83,8 @@ static int best_gait(const double *expected, const int *allowed, int fallback) {
 /* The table's best gait on the level: where the performance criterion starts (criterion.start_gait). */
 static int start_gait(const ModelVariables *v) {
     double expected[N_GAITS];
-    const int all[N_GAITS] = {1, 1, 1};
+    int all[N_GAITS];
+    for (int g = 0; g < N_GAITS; ++g) all[g] = 1;
     for (int g = 0; g < N_GAITS; ++g) expected[g] = expected_velocity(v, g, 0.0);
     return best_gait(expected, all, 0);
 }
@@ -204,8 +203,10 @@ fmi3Status model_do_step(Instance *inst, double step_s) {
     s->in_mode_s += step_s;
     if (v->criterion == PERFORMANCE) {
         const int before = s->gait;
+        int marked = 0;
         performance_step(v, s, step_s);
-        s->mode = (s->failed_s[0] > 0.0 || s->failed_s[1] > 0.0 || s->failed_s[2] > 0.0) ? FALLBACK : EXPECTED;
+        for (int g = 0; g < N_GAITS; ++g) marked |= s->failed_s[g] > 0.0;
+        s->mode = marked ? FALLBACK : EXPECTED;
         if (s->gait != before && before >= 0)
             shell_log(inst, fmi3OK, "logEvents", "t = %g s: gait %d -> %d (mode %d)", inst->data.time + step_s,
                       before, s->gait, s->mode);

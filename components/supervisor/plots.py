@@ -8,9 +8,7 @@ import numpy as np
 
 from components.hooks import InstanceSignals
 from components.plotting import plt, save
-from components.supervisor.criterion import MODE_NAMES
-
-GAIT_NAMES = ("tripod", "quadruped", "wave")
+from components.supervisor.criterion import GAIT_NAMES, MODE_NAMES
 
 
 def plot_supervisor(signals: InstanceSignals, out: Path) -> Path | None:

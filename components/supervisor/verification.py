@@ -119,7 +119,8 @@ def distinct_parameters(seed: int = 4) -> SupervisorParameters:
 #: quadruped best downhill, the quadruped never chosen beyond 27 deg (0 there).
 DISTINCT_TABLE = (0.061, 0.083, 0.087, 0.035, 0.012,
                   0.079, 0.096, 0.052, 0.029, 0.0,
-                  0.047, 0.051, 0.054, 0.044, 0.021)
+                  0.047, 0.051, 0.054, 0.044, 0.021,
+                  0.089, 0.071, 0.058, 0.026, 0.015)
 
 
 def performance_distinct_parameters(seed: int = 5) -> SupervisorParameters:
@@ -143,7 +144,8 @@ def performance_branch_inputs(seed: int = 12) -> np.ndarray:
     (the mark's distance counts forward walking only); walking on until the mark runs out (the wave again: the
     retry); downhill 10 deg (the quadruped); level; 30 deg uphill,
     beyond the grid's end (clamped; the quadruped's 0 there: never chosen) with a stall (all but one gait marked
-    in turn); level; 31 deg downhill, beyond the grid's other end; level; with the branch run's yaw (past +-180
+    in turn); level; 31 deg downhill, beyond the grid's other end (the mirror quadruped); level; with the branch
+    run's yaw (past +-180
     deg, held off its target) and a path crabbing 25 deg to the left of the line."""
     rng = np.random.default_rng(seed)
     segments = [  # (seconds, velocity m/s, pitch deg: uphill is negative)
@@ -175,9 +177,12 @@ def performance_visited(inputs: np.ndarray, rows: np.ndarray, p: SupervisorParam
     return {"a change by the table": bool(by_table),
             "a stall on a slope marks the gait": bool(fallbacks.size) and bool(abs(incline[fallbacks[0]]) > 5.0),
             "the mark runs out (the retry)": bool(np.any(np.diff((mode == FALLBACK).astype(int)) == -1)),
-            "by the table: the tripod level, the wave uphill, the quadruped downhill": all(
+            "by the table: the tripod level, the wave uphill, the quadruped downhill, the mirror quadruped steeply "
+            "downhill": all(
                 bool(((gait == g) & (mode != FALLBACK) & where).any())
-                for g, where in ((0, np.abs(incline) < 2.0), (2, incline > 5.0), (1, incline < -5.0))),
+                for g, where in ((0, np.abs(incline) < 2.0), (2, incline > 5.0), (1, (incline < -5.0) &
+                                                                                 (incline > -20.0)),
+                                 (3, incline < -25.0))),
             "beyond the grid (clamped), the gait of 0 never chosen": bool(
                 (incline > 27.0).any() and not (gait[incline > 27.0] == 1).any()),
             "below the grid (clamped)": bool((incline < -25.0).any()),
@@ -258,7 +263,8 @@ def check_initial_gait(fmu_path: Path) -> Iterator[Check]:
     """Before any step: the performance criterion starts on the table's best gait on the level (the first of a
     tie), in mode 3 (tables where that is the wave, and a quadruped-wave tie)."""
     seen = []
-    for table, expected in (((0.05,) * 5 + (0.06,) * 5 + (0.07,) * 5, 2), ((0.05,) * 5 + (0.07,) * 10, 1)):
+    for table, expected in (((0.05,) * 5 + (0.06,) * 5 + (0.07,) * 5 + (0.065,) * 5, 2),
+                            ((0.05,) * 5 + (0.07,) * 10 + (0.06,) * 5, 1)):
         with FmuInstance(fmu_path, "supervisor_initial") as fmu:
             fmu.initialize(0.0, {"expected_velocity": np.array(table)})
             seen.append((int(fmu.get("gait")), int(fmu.get("mode"))))

@@ -94,7 +94,7 @@ def test_reset_gives_a_bit_identical_rerun(cpg_fmu_path: Path):
 
 @pytest.mark.parametrize("name, value, message", [
     ("omega", -1.0, "omega = -1 is below its minimum 0"),
-    ("gait", 3, "gait = 3 is above its maximum 2"),
+    ("gait", 4, "gait = 4 is above its maximum 3"),
     ("gait", -1, "gait = -1 is below its minimum 0"),
     ("mu", float("nan"), "mu = nan is not finite"),
     ("x", np.zeros(18), "cannot set x: it is an output"),
@@ -112,6 +112,7 @@ def test_bad_values_are_rejected_with_a_logged_error(cpg_fmu_path: Path, name, v
 @pytest.mark.parametrize("parameters, message", [
     ({"omega": 0.0}, "must all be positive"),
     ({"integrator_step": 0.01}, "is unstable for alpha/beta"),
+    ({"transition_rate_limit": 0.0}, "transition_rate_limit (0) > 0"),
 ])
 def test_bad_parameter_combinations_fail_initialization(cpg_fmu_path: Path, parameters, message):
     with FmuInstance(cpg_fmu_path) as cpg:
@@ -192,3 +193,50 @@ def test_limb_relock_brings_a_new_phase_to_the_legs_within_two_cycles(cpg_fmu_pa
     _, bare = _q_ref_run(cpg_fmu_path, {"phi_hk": 0.0, "limb_relock": False}, 22.0, change)
     assert max(fast[200 + 400:]) < np.radians(5.0)
     assert bare[-1] > np.radians(45.0)
+
+
+def _transition_steps(cpg_fmu_path: Path, limit: float | None) -> tuple[float, float, np.ndarray]:
+    """Tripod -> wave at mu 3, phi_hk 0, steer 0.3 at t = 3 s: q_ref's largest change per 10 ms while the
+    transition is under way, its largest difference from an unlimited twin's, and that difference at 12 s."""
+    parameters = {"mu": 3.0, "phi_hk": 0.0, "steer": 0.3}
+    with FmuInstance(cpg_fmu_path, "limited") as cpg, FmuInstance(cpg_fmu_path, "free") as free:
+        cpg.initialize(0.0, parameters | ({"transition_rate_limit": limit} if limit else {}))
+        free.initialize(0.0, parameters | {"transition_rate_limit": 1e9})
+        previous, during, lag = cpg.get("q_ref"), 0.0, 0.0
+        for n in range(1, 1201):
+            if n == 300:
+                cpg.set("gait", 2)
+                free.set("gait", 2)
+            cpg.do_step_to(n * 0.01)
+            free.do_step_to(n * 0.01)
+            q_ref = cpg.get("q_ref")
+            if cpg.get("in_transition"):
+                during = max(during, float(np.abs(q_ref - previous).max()))
+            lag = max(lag, float(np.abs(q_ref - free.get("q_ref")).max()))
+            previous = q_ref
+        np.testing.assert_array_equal(cpg.get("x"), free.get("x"))    # the limit acts on the outputs only
+        return during, lag, q_ref - free.get("q_ref")
+
+
+@pytest.mark.parametrize("limit", [None, 1.0])
+def test_a_gait_transition_moves_q_ref_at_most_at_the_rate_limit_and_then_meets_the_network(cpg_fmu_path, limit):
+    """At mu 3, phi_hk 0, steer 0.3 the unlimited transition moves q_ref 0.20 rad in 10 ms (stroke-and-gaits
+    issue); limited, at most transition_rate_limit x 10 ms (the default 3.81 rad/s, or 1 rad/s), and the lag left
+    at the end closes (to 0 by 12 s)."""
+    during, lag, final = _transition_steps(cpg_fmu_path, limit)
+    unlimited, _, _ = _transition_steps(cpg_fmu_path, 1e9)
+    bound = (limit or 3.81) * 0.01
+    assert bound * 0.9 < during <= bound * (1 + 1e-9) < unlimited
+    assert lag > 0.05 and np.all(final == 0.0)
+
+
+def test_state_save_restore_mid_transition_keeps_the_rate_limits_lag(cpg_fmu_path: Path):
+    with FmuInstance(cpg_fmu_path) as cpg:
+        cpg.initialize(0.0, {"mu": 3.0, "phi_hk": 0.0})
+        _run(cpg, 100)
+        cpg.set("gait", 2)
+        _run(cpg, 50)
+        saved, saved_time = cpg.get_state(), cpg.time_s
+        reference = _run(cpg, 300)
+        cpg.set_state(saved, saved_time)
+        assert np.array_equal(_run(cpg, 300), reference)

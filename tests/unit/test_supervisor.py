@@ -385,3 +385,12 @@ def test_the_steep_course_substep_reading_holds():
     for k in ("0.5 ms", "0.25 ms"):
         assert cartesian[k]["tripod only"]["fell"] and cartesian[k]["supervisor, performance criterion"]["fell"]
         assert all(r["finish_s"] is None for r in cartesian[k].values())
+
+
+def test_the_supervisor_knows_the_cpgs_gaits():
+    """The supervisor cannot import the CPG (components do not import each other): its gait list is a copy."""
+    from components.cpg.gaits import GAITS
+    from components.supervisor.criterion import GAIT_NAMES, N_GAITS
+
+    assert GAIT_NAMES == tuple(g.name for g in GAITS) and N_GAITS == len(GAITS)
+    assert [g.index for g in GAITS] == list(range(N_GAITS))
