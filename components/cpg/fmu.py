@@ -33,7 +33,7 @@ RK4_STABILITY_LIMIT = 2.78
 #: Gait transitions (README, "Gait transitions"): the hips' target phases move along a cosine ramp over
 #: TRANSITION_TIME_S while the coupling of both layers (the knees follow their hips) is raised to
 #: TRANSITION_COUPLING (100 k) until hips and limbs are within 2 deg of the new pattern, then eases back to k
-#: over the same time. Chosen so that every change locks within 5 deg in under 4 s (two cycles): 1.95-2.62 s.
+#: over the same time. Chosen so that every change locks within 5 deg in under 4 s (two cycles): 1.79-2.62 s.
 TRANSITION_TIME_S = 1.0
 TRANSITION_COUPLING = 10.0
 #: During a gait transition the shaped signals change at most this fast, in q_ref's units (rad/s through

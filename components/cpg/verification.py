@@ -419,21 +419,31 @@ def check_fast_transitions(fmu_path: Path) -> Iterator[Check]:
 def q_ref_steps(fmu_path: Path, start: dict[str, object], changes: dict[str, object], at_s: float = 3.0,
                 duration_s: float = 10.0) -> dict[str, float]:
     """After setting `changes` at `at_s`: q_ref's largest change per 10 ms while a gait transition is under way,
-    and after it (rad), and the time it was under way (s)."""
-    steps = {"during": 0.0, "after": 0.0, "under_way_s": 0.0}
-    with FmuInstance(fmu_path, "cpg_q_ref_rate") as cpg:
+    and after it (rad), the time it was under way (s), and q_ref's largest difference from an unlimited twin's
+    (transition_rate_limit 1e9) from 1 s after the transition on (rad; 0 once the lag has closed)."""
+    steps = {"during": 0.0, "after": 0.0, "under_way_s": 0.0, "lag_after_rad": 0.0}
+    ended_s = None
+    with FmuInstance(fmu_path, "cpg_q_ref_rate") as cpg, FmuInstance(fmu_path, "cpg_q_ref_free") as free:
         cpg.initialize(0.0, dict(start))
+        free.initialize(0.0, {**start, "transition_rate_limit": 1e9})
         previous = cpg.get("q_ref")
         for n in range(1, round(duration_s / 0.01) + 1):
             if n == round(at_s / 0.01):
                 for name, value in changes.items():
                     cpg.set(name, value)
+                    free.set(name, value)
             cpg.do_step_to(n * 0.01)
+            free.do_step_to(n * 0.01)
             q_ref = cpg.get("q_ref")
             if n >= round(at_s / 0.01):
                 key = "during" if cpg.get("in_transition") else "after"
                 steps[key] = max(steps[key], float(np.abs(q_ref - previous).max()))
                 steps["under_way_s"] += 0.01 if key == "during" else 0.0
+                if key == "after" and steps["under_way_s"] > 0.0:
+                    ended_s = n * 0.01 if ended_s is None else ended_s
+                    if n * 0.01 >= ended_s + 1.0:
+                        steps["lag_after_rad"] = max(steps["lag_after_rad"],
+                                                     float(np.abs(q_ref - free.get("q_ref")).max()))
             previous = q_ref
     return steps
 
@@ -464,7 +474,7 @@ def check_q_ref_rate_across_the_action_range(fmu_path: Path) -> Iterator[Check]:
     n = len(GAITS)
     pairs = [(a, (a + d) % n) for a in range(n) for d in (1, 2)]
     bound = fmu.TRANSITION_RATE_LIMIT_RAD_PER_S * 0.01
-    during = after_excess = under_way = 0.0
+    during = after_excess = under_way = lag = 0.0
     for start in RATE_CHECK_STARTS:
         for a, b in pairs:
             steps = q_ref_steps(fmu_path, {"gait": a, **start}, {"gait": b})
@@ -472,13 +482,17 @@ def check_q_ref_rate_across_the_action_range(fmu_path: Path) -> Iterator[Check]:
             during = max(during, steps["during"])
             after_excess = max(after_excess, steps["after"] - own)
             under_way = max(under_way, steps["under_way_s"])
+            lag = max(lag, steps["lag_after_rad"])
     cases = len(RATE_CHECK_STARTS) * len(pairs)
     yield Check(f"q_ref change per 10 ms in gait changes across the action range ({cases} changes)",
-                f"under way at most {during:.4f} rad; after, at most {after_excess:.4f} rad above the new gait's own "
-                f"steady largest change; under way at most {under_way:.2f} s",
-                f"<= {bound:.4f} rad each (transition_rate_limit x 10 ms)", "stroke-and-gaits issue, 5",
-                during <= bound * (1 + 1e-9) and after_excess <= bound * (1 + 1e-9),
-                {"during_rad": during, "after_excess_rad": after_excess, "under_way_s": under_way, "cases": cases})
+                f"under way at most {during:.4f} rad (the limit binds); after, at most {after_excess:.4f} rad above "
+                f"the new gait's own steady largest change; under way at most {under_way:.2f} s; 1 s after, "
+                f"{lag:.1e} rad from an unlimited twin",
+                f"{0.9 * bound:.4f} to {bound:.4f} rad under way (transition_rate_limit x 10 ms), <= {bound:.4f} "
+                "after, 0 from the twin", "stroke-and-gaits issue, 5",
+                0.9 * bound <= during <= bound * (1 + 1e-9) and after_excess <= bound * (1 + 1e-9) and lag == 0.0,
+                {"during_rad": during, "after_excess_rad": after_excess, "under_way_s": under_way,
+                 "lag_after_rad": lag, "cases": cases})
     action_steps = {"mu 0.5 -> 3": largest_q_ref_step(fmu_path, {"mu": 0.5, "phi_hk": 0.0}, {"mu": 3.0}),
                     "phi_hk 90 -> -90 deg": largest_q_ref_step(fmu_path, {"mu": 3.0, "phi_hk": math.pi / 2},
                                                                {"phi_hk": -math.pi / 2})}

@@ -64,7 +64,7 @@ class SupervisorParameters:
     slow_velocity_m_per_s: float = 0.02       #: a stall: every gait walks faster than this on every terrain
     slow_dwell_s: float = 2.0                 #: one gait cycle: a stall outlasts the stride's ripple (README)
     slow_retry_s: float = 20.0
-    min_dwell_s: float = 4.0                  #: two gait cycles; the CPG's transition takes 1.95-2.62 s
+    min_dwell_s: float = 4.0                  #: two gait cycles; the CPG's transition takes 1.79-2.62 s
     easy_gait: int = 0                        #: tripod
     climb_gait: int = 2                       #: wave: uphill the steadiest and best steered (README); paper: quadruped
     slow_gait: int = 2                        #: wave, five-leg support
@@ -83,6 +83,13 @@ class SupervisorParameters:
     line_offset_m: float = 0.0
     line_lookahead_m: float = 0.6             #: measured on the crabbing quadruped (README, "Line follower")
     line_integral_gain_per_s: float = 0.1     #: measured with it: 0.05-0.2 hold it within 5-19 cm
+
+    def __post_init__(self) -> None:
+        size = N_GAITS * N_INCLINES
+        if len(self.expected_velocity_m_per_s) != size or len(self.incline_grid_rad) != N_INCLINES:
+            raise ValueError(f"expected_velocity needs {size} values ({N_INCLINES} per gait: "
+                             f"{', '.join(GAIT_NAMES)}) and incline_grid {N_INCLINES}; got "
+                             f"{len(self.expected_velocity_m_per_s)} and {len(self.incline_grid_rad)}")
 
 
 @dataclass

@@ -240,3 +240,27 @@ def test_state_save_restore_mid_transition_keeps_the_rate_limits_lag(cpg_fmu_pat
         reference = _run(cpg, 300)
         cpg.set_state(saved, saved_time)
         assert np.array_equal(_run(cpg, 300), reference)
+
+
+def test_an_initialization_after_a_restored_mid_transition_state_starts_without_a_lag(cpg_fmu_path: Path):
+    """A state saved in a transition (the rate limit's lag non-zero), restored into a fresh instance, which is
+    then initialized: its q_ref is a fresh instance's (exit-initialization clears the lag)."""
+    start = {"mu": 3.0, "phi_hk": 0.0, "steer": 0.3}
+    with (FmuInstance(cpg_fmu_path, "a") as a, FmuInstance(cpg_fmu_path, "b") as b,
+          FmuInstance(cpg_fmu_path, "c") as c):
+        a.initialize(0.0, start | {"transition_rate_limit": 1.0})
+        for n in range(1, 400):
+            if n == 300:
+                a.set("gait", 2)
+            a.do_step_to(n * 0.01)
+        b.set_state(a.get_state(), 0.0)               # its inputs and parameters too: set them back
+        b.initialize(0.0, start | {"gait": 0, "transition_rate_limit": 3.81})
+        c.initialize(0.0, start)
+        np.testing.assert_array_equal(b.get("q_ref"), c.get("q_ref"))
+
+
+def test_the_mirror_quadruped_is_its_own_mirror_image_half_a_cycle_later(cpg_fmu_path: Path):
+    from components.cpg.verification import check_mirror_symmetry
+
+    checks = list(check_mirror_symmetry(cpg_fmu_path))
+    assert len(checks) == 2 and all(c.passed for c in checks), [c.value for c in checks]

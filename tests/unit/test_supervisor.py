@@ -141,14 +141,21 @@ def test_a_mark_counts_forward_walking_only():
 
 def test_the_switch_margin_decides():
     """A table where the quadruped is 5 % faster than the tripod at 14 deg and 15 % faster at 28 deg (margin 10 %):
-    the tripod stays at 14 deg and hands over at 28 deg; the wave (0 everywhere) is never chosen."""
+    the tripod stays at 14 deg and hands over at 28 deg; the wave and the mirror quadruped (0 everywhere) are never
+    chosen."""
     table = (0.05, 0.05, 0.08, 0.05, 0.05,
              0.0575, 0.0525, 0.04, 0.0525, 0.0575,
+             0.0, 0.0, 0.0, 0.0, 0.0,
              0.0, 0.0, 0.0, 0.0, 0.0)
     assert INCLINE_GRID_DEG == (-28.0, -14.0, 0.0, 14.0, 28.0)
     p, state = SupervisorParameters(expected_velocity_m_per_s=table), SupervisorState()
     assert {g for g, _ in _walk(state, p, 30.0, 0.05, 14.0)} == {0}
     assert _walk(state, p, 30.0, 0.05, 28.0)[-1] == (1, EXPECTED)
+
+
+def test_a_table_of_the_wrong_size_is_refused():
+    with pytest.raises(ValueError, match="20 values"):
+        SupervisorParameters(expected_velocity_m_per_s=(0.05,) * 15)
 
 
 def test_the_default_table_is_the_committed_measurement():
@@ -254,31 +261,37 @@ def test_the_steep_course_reading_holds():
 
 def test_the_expected_table_reading_holds():
     """components/supervisor/README.md on the table: the tripod is the fastest gait or within the 10 % margin of
-    it on every incline with either mapping; the exceptions are the joint quadruped 28 deg downhill (6 %) and the
-    joint wave 28 deg uphill (1 %); the stall fraction lies between the slowest walking gait's share of the table
-    (the quadruped up 10 deg at mu 0.5, heading held: 0.33) and the hang's (below 0.2)."""
+    it on every incline with either mapping but one: with the Cartesian mapping the mirror quadruped climbs 28 deg
+    89 % faster; the exceptions within the margin are the joint quadruped and mirror quadruped 28 deg downhill
+    (5 %), the joint mirror quadruped 14 deg uphill (5 %) and the joint wave 28 deg uphill (1 %); the mirror
+    quadruped walks straight (under 5 cm of drift on every incline, either mapping) where Table 4's crabs metres;
+    the stall fraction lies between the slowest walking gait's share of the table (the quadruped up 10 deg at
+    mu 0.5, heading held: 0.33) and the hang's (below 0.2)."""
     import json
 
     from bench.supervisor_comparison import HILL_RESULT, mapping_table
+    from components.supervisor.criterion import GAIT_NAMES
 
     exceptions = []
     for mapping in ("joint", "cartesian"):
         table = mapping_table(mapping)
         for k, incline in enumerate(INCLINE_GRID_DEG):
-            others = {"quadruped": table[5 + k], "wave": table[10 + k]}
+            others = {name: table[5 * g + k] for g, name in enumerate(GAIT_NAMES) if g > 0}
             faster = {g: v / table[k] - 1 for g, v in others.items() if v > table[k]}
-            assert all(f < 0.1 for f in faster.values()), (mapping, incline)
             exceptions += [(mapping, incline, g, round(100 * f)) for g, f in faster.items()]
-    assert exceptions == [("joint", -28.0, "quadruped", 6), ("joint", 28.0, "wave", 1)]
+    assert exceptions == [("joint", -28.0, "quadruped", 5), ("joint", -28.0, "mirror_quadruped", 5),
+                          ("joint", 14.0, "mirror_quadruped", 5), ("joint", 28.0, "wave", 1),
+                          ("cartesian", 28.0, "mirror_quadruped", 89)]
     runs = json.loads((ROOT / "bench" / "results" / "supervisor_expected_velocity.json").read_text())["mappings"]
     drifts = [abs(r["lateral_drift_cm"]) for r in runs["joint"]["runs"]["quadruped"] if r["got_on"]]
     assert 230 < max(drifts) < 245 and 210 < abs(runs["joint"]["runs"]["wave"][4]["lateral_drift_cm"]) < 225
+    assert all(abs(r["lateral_drift_cm"]) < 5.0 for m in runs.values() for r in m["runs"]["mirror_quadruped"])
     straight = json.loads(HILL_RESULT.read_text())["straight"]
     p = SupervisorParameters()
     shares = {}
     for terrain, incline in (("flat", 0.0), ("sand_paper", 0.0), ("soft_sand", 0.0), ("soft_sand_bekker", 0.0),
                              ("up_slope_10deg", 10.0)):
-        for g, gait in enumerate(("tripod", "quadruped", "wave")):
+        for g, gait in enumerate(GAIT_NAMES):
             expected = expected_velocity(p, g, math.radians(incline))
             shares[(terrain, gait)] = straight[terrain][gait]["held"]["v"] / 100 / expected
     slowest = min(shares, key=shares.get)
