@@ -290,15 +290,15 @@ def line_markdown(result: dict) -> str:
 
 STEEP_SUBSTEP_RESULT = RESULTS / "steep_hill_course_substep.json"
 #: The robot's sub-steps of the steep course's sub-step study (s): the rigid law's converged 1 ms (on the level and
-#: 10 deg), half and a quarter of it.
-STEEP_SUB_STEPS_S = (1e-3, 0.5e-3, 0.25e-3)
+#: 10 deg), a half, a quarter and an eighth of it.
+STEEP_SUB_STEPS_S = (1e-3, 0.5e-3, 0.25e-3, 0.125e-3)
 
 
 def steep_substep() -> dict[str, object]:
-    """The steep course's tripod alone, wave alone and supervisor at each of STEEP_SUB_STEPS_S, both mappings."""
+    """The steep course's _compared_runs at each of STEEP_SUB_STEPS_S, both mappings."""
     results: dict[str, dict[str, list[dict]]] = {}
     for mapping in MAPPINGS:
-        runs = _three_runs(mapping)
+        runs = _compared_runs(mapping)
         for sub_step in STEEP_SUB_STEPS_S:
             walked = []
             for label, supervisor in runs.items():
@@ -315,8 +315,9 @@ def steep_substep() -> dict[str, object]:
 
 
 def substep_markdown(result: dict) -> str:
-    lines = ["| mapping | sub-step | tripod only | wave only | supervisor | the tripod's time on the 28 deg ramp |",
-             "|---|---|---|---|---|---|"]
+    labels = [r["label"].split(",")[0] for r in next(iter(next(iter(result["mappings"].values())).values()))]
+    lines = ["| mapping | sub-step | " + " | ".join(labels) + " | the tripod's time on the 28 deg ramp |",
+             "|---|---|" + "---|" * (len(labels) + 1)]
     for mapping, steps in result["mappings"].items():
         for sub_step, runs in steps.items():
             cells = [f"{r['finish_s']:.1f} s" if r["finish_s"] is not None else
@@ -332,9 +333,10 @@ def _performance(mapping: str, **changes: float) -> dict[str, object]:
     return {"criterion": 1, "expected_velocity": mapping_table(mapping), **changes}
 
 
-def _three_runs(mapping: str) -> dict[str, dict[str, object]]:
-    """The sub-step study's and the variants' runs: the tripod alone, the wave alone, the supervisor."""
-    return {"tripod only": _fixed_gait(0), "wave only": _fixed_gait(2),
+def _compared_runs(mapping: str) -> dict[str, dict[str, object]]:
+    """The sub-step study's and the variants' runs: the tripod alone (first), the wave and the mirror quadruped
+    alone (the gaits that get up the 28 deg ramp with one mapping or the other), the supervisor (last)."""
+    return {"tripod only": _fixed_gait(0), "wave only": _fixed_gait(2), "mirror_quadruped only": _fixed_gait(3),
             "supervisor, performance criterion": _performance(mapping)}
 
 
@@ -399,13 +401,13 @@ def steep_course_regions(descent_deg: float | None = None, plateau_m: float | No
 
 
 def course_variants() -> dict[str, dict[str, list[dict]]]:
-    """Variant -> mapping -> the tripod alone, the wave alone and the supervisor (performance, the mapping's table)."""
+    """Variant -> mapping -> the _compared_runs (the supervisor: performance, the mapping's table)."""
     results: dict[str, dict[str, list[dict]]] = {}
     for name, change in VARIANTS.items():
         regions, finish = steep_course_regions(**change)
         for mapping in MAPPINGS:
             walked = [walk(steep_variant(mapping, supervisor, regions), label, finish, STEEP_STOP_S)
-                      for label, supervisor in _three_runs(mapping).items()]
+                      for label, supervisor in _compared_runs(mapping).items()]
             for r in walked:
                 r["finish_x_m"] = finish
             results.setdefault(name, {})[mapping] = walked
@@ -468,14 +470,18 @@ def overview_markdown(steep: dict, hill: dict, substep: dict) -> str:
         alone = {g.name: _run(runs, f"{g.name} only")["finish_s"] for g in GAITS}
         best = min((t, g) for g, t in alone.items() if t is not None)
         supervised = _run(runs, perf)["finish_s"]
-        never = [f"the {g}" for g, t in alone.items() if t is None]
+        top = ramp_top_x_m()
+        never = [f"the {g}" for g, t in alone.items() if t is None and _run(runs, f"{g} only")["distance_m"] < top]
+        hung = [f"the {g}" for g, t in alone.items() if t is None and _run(runs, f"{g} only")["distance_m"] >= top]
         tripod = _run(runs, "tripod only")
         sentences.append(
             f"With the {mapping} mapping the supervised run reaches x = {steep['finish_x_m']:g} m in "
             f"{supervised:.1f} s, {_against(supervised, best[0])} the fastest gait alone (the {best[1]}, "
             f"{best[0]:.1f} s; the tripod alone takes {tripod['window_s']:.0f} s over the crest)"
             + (f"; {' and '.join(never)} alone never get{'s' if len(never) == 1 else ''} up the 28 deg ramp"
-               if never else "") + ".")
+               if never else "")
+            + (f"; {' and '.join(hung)} alone get{'s' if len(hung) == 1 else ''} up it and never over the crest"
+               if hung else "") + ".")
     first = level = quiet = behind = 0
     for mappings in steep["variants"].values():
         for runs in mappings.values():
@@ -488,13 +494,7 @@ def overview_markdown(steep: dict, hill: dict, substep: dict) -> str:
     sentences.append(f"On {len(steep['variants'])} variants of the course (the descent's angle, the plateau's length, "
                      f"a graded descent) with both mappings it is first {first} times, within 0.1 s of the fastest "
                      f"gait alone {level} times ({quiet} of them without a gait change) and behind {behind} times.")
-    finest = list(substep["mappings"]["joint"])[-1]
-    joint_finest = {r["label"]: r["finish_s"] for r in substep["mappings"]["joint"][finest]}
-    cartesian_fell = [k for k, runs in substep["mappings"]["cartesian"].items() if runs[0]["fell"]]
-    sentences.append(f"But the course is not converged in the robot's sub-step: at {' and '.join(cartesian_fell)} "
-                     "the Cartesian tripod falls on the 28 deg ramp, and the supervisor with it; with the joint "
-                     f"mapping at {finest} the supervisor still leads the wave alone, by "
-                     f"{joint_finest['wave only'] - joint_finest['supervisor, performance criterion']:.1f} s.")
+    sentences.append(substep_sentence(substep))
     h_tripod = _run(hill["course"], "tripod only, heading held")["finish_s"]
     h_perf = _run(hill["course"], "supervisor, performance criterion (the joint mapping's table), heading held")
     h_incline = _run(hill["course"], "supervisor (tripod / wave on ramps / wave after a stall), heading held")
@@ -504,9 +504,47 @@ def overview_markdown(steep: dict, hill: dict, substep: dict) -> str:
     return " ".join(sentences)
 
 
+def ramp_top_x_m() -> float:
+    """Where the steep course's graded ramp ends (x, m): the level and the three ramp regions."""
+    regions, _ = steep_course_regions()
+    return sum(r["length"] for r in regions[:4])
+
+
+def substep_leads(substep: dict) -> dict[str, dict[str, tuple[float, float, str]]]:
+    """Mapping -> sub-step -> (the supervisor's time, the fastest gait alone's, its label) on the steep course."""
+    leads: dict[str, dict[str, tuple[float, float, str]]] = {}
+    for mapping, steps in substep["mappings"].items():
+        for sub_step, runs in steps.items():
+            best = min((r["finish_s"], r["label"]) for r in runs[:-1] if r["finish_s"] is not None)
+            leads.setdefault(mapping, {})[sub_step] = (runs[-1]["finish_s"], best[0], best[1])
+    return leads
+
+
+def substep_sentence(substep: dict) -> str:
+    """The top README's sentence on the steep course's sub-step study."""
+    leads = substep_leads(substep)
+    steps = list(next(iter(leads.values())))
+    parts = []
+    for mapping, by_step in leads.items():
+        ahead = [best - supervised for supervised, best, _ in by_step.values() if supervised is not None]
+        times = [supervised for supervised, _, _ in by_step.values() if supervised is not None]
+        spread = 100 * (max(times) - min(times)) / min(times)
+        parts.append(f"with the {mapping} mapping {min(ahead):.1f} to {max(ahead):.1f} s ahead of the fastest gait "
+                     f"alone (its own time {min(times):.1f} to {max(times):.1f} s, a spread of {spread:.0f} %)")
+    fell = [k for k, runs in substep["mappings"]["cartesian"].items() if runs[0]["fell"]]
+    first = sum(supervised is not None and supervised < best for by_step in leads.values()
+                for supervised, best, _ in by_step.values())
+    cases = sum(len(by_step) for by_step in leads.values())
+    where = "at every one with both mappings" if first == cases else f"in {first} of {cases} (sub-step, mapping) pairs"
+    return (f"Across the robot's sub-step ({steps[0]} to {steps[-1]}) the supervised run finishes first {where}: "
+            + "; ".join(parts) + "." + (f" At {', '.join(fell)} the Cartesian tripod falls on the 28 deg ramp; the "
+                                        "supervisor takes the mirror quadruped up it." if fell else ""))
+
+
 def variants_markdown(result: dict) -> str:
     """The course variants' table: time to each one's finish line, per mapping."""
-    lines = ["| course | mapping | finish line | tripod only | wave only | supervisor |", "|---|---|---|---|---|---|"]
+    labels = [r["label"].split(",")[0] for r in next(iter(next(iter(result["variants"].values())).values()))]
+    lines = ["| course | mapping | finish line | " + " | ".join(labels) + " |", "|---|---|---|" + "---|" * len(labels)]
     for name, mappings in result["variants"].items():
         for mapping, runs in mappings.items():
             cells = [f"{r['finish_s']:.1f} s" if r["finish_s"] is not None else f"not in {result['stop_s']:g} s"
@@ -539,7 +577,7 @@ def main() -> None:
     parser.add_argument("--expected", action="store_true", help="measure the supervisor's expected-velocity table")
     parser.add_argument("--steep", action="store_true", help="the steep hill course, both mappings")
     parser.add_argument("--line", action="store_true", help="the line follower against heading hold alone")
-    parser.add_argument("--steep-substep", action="store_true", help="the steep course at three robot sub-steps")
+    parser.add_argument("--steep-substep", action="store_true", help="the steep course at four robot sub-steps")
     parser.add_argument("--tables", action="store_true", help="rewrite the README's blocks from the committed files")
     args = parser.parse_args()
     if args.line:

@@ -66,7 +66,7 @@ class CpgParameters:
     mu: float = 2.0                #: limb-layer amplitude, DDPG action (Sec. 3.2, eq. 22)
     phi_hk_rad: float = math.pi / 2  #: hip -> knee phase, DDPG action (eq. 22); 90 deg lifts in swing
     phi_ka_rad: float = math.pi    #: knee -> ankle phase (Sec. 3.2: 180 deg)
-    gait: str = "tripod"           #: body-layer pattern: tripod, quadruped or wave (gaits.py)
+    gait: str = "tripod"           #: body-layer pattern: tripod, quadruped, wave or mirror_quadruped (gaits.py)
     topology: str = "paper"        #: hip coupling: "paper" (Table 4's non-zero entries) or "all" pairs
     gait_time_constant_s: float = 0.5  #: lag of the output shaping's duty factor after a gait change
     steer: float = 0.0             #: right hips mu_body (1 + steer), left hips mu_body (1 - steer)
@@ -253,8 +253,6 @@ def casadi_functions() -> dict[str, ca.Function]:
         "gait_time_constant", "k_body", "steer")}
     hip_phase = ca.SX.sym("hip_phase", N_LEGS)
     adjacency = ca.SX.sym("adjacency", N_LEGS * N_LEGS)
-    offset = ca.SX.sym("offset", N_JOINTS)
-    gain = ca.SX.sym("gain", N_JOINTS)
     s = scalars
     p_expr = coefficients(s["alpha"], s["beta"], s["omega"], s["k"], s["mu_body"], s["mu"], s["phi_hk"],
                           s["phi_ka"], hip_phase, adjacency, s["duty_target"], s["gait_time_constant"],
@@ -265,7 +263,6 @@ def casadi_functions() -> dict[str, ca.Function]:
             [s["alpha"], s["beta"], s["omega"], s["k"], s["mu_body"], s["mu"], s["phi_hk"], s["phi_ka"],
              hip_phase, adjacency, s["duty_target"], s["gait_time_constant"], s["k_body"], s["steer"]], [p_expr]),
         "cpg_step": ca.Function("cpg_step", [z, p, h], [rk4_step(z, p, h)]),
-        "cpg_outputs": ca.Function("cpg_outputs", [z, offset, gain], [offset + gain * joint_signals(z)]),
         "cpg_signals": ca.Function("cpg_signals", [z], [joint_signals(z)]),
         "cpg_pattern": ca.Function(
             "cpg_pattern", [hip_phase, s["phi_hk"], s["phi_ka"], s["mu_body"], s["mu"], s["duty_target"],

@@ -26,6 +26,7 @@ from components.legs import N_JOINTS
 HERE = Path(__file__).parent
 DEFAULTS = CpgParameters()
 MAPPING = JointMapping()
+MAPPING_OFFSET, MAPPING_GAIN = np.array(MAPPING.offset_rad), np.array(MAPPING.gain_rad)   #: shape (18,) each
 #: Internal RK4 step. Stability of RK4 on the radial mode needs h * 2 alpha mu^2 < 2.78; 1 ms
 #: leaves room up to mu = 3.7 at alpha = 100 (the FMU checks this, see model.c).
 INTEGRATOR_STEP_S = 1e-3

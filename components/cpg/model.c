@@ -221,8 +221,10 @@ static void network_signals(const double *z, double signals[N_JOINTS]) {
 }
 
 /* The rate limit of a gait transition, over one communication step of step_s: while a transition is under way
- * the signals given out move at most transition_rate_limit / |q_gain| per second towards the network's (so
- * q_ref at most transition_rate_limit); otherwise their lag to the network closes at that rate. */
+ * the signals given out move towards the network's by at most transition_rate_limit / |q_gain| per second (so
+ * q_ref at most transition_rate_limit); after it, by at most that or the network's own change in the step,
+ * whichever is larger, so the lag closes (within a cycle: the signals turn back) and q_ref never moves faster
+ * than the limit or the unlimited network. */
 static void limit_signal_rate(const ModelVariables *v, ModelInternal *s, const double before[N_JOINTS],
                               int in_transition, double step_s) {
     double after[N_JOINTS];
@@ -230,18 +232,12 @@ static void limit_signal_rate(const ModelVariables *v, ModelInternal *s, const d
     network_signals(s->z, after);
     for (j = 0; j < N_JOINTS; j++) {
         const double gain = fabs(v->q_gain[j]);
-        const double most = gain > 0.0 ? v->transition_rate_limit * step_s / gain : INFINITY;
-        if (in_transition) {
-            const double given = before[j] + s->signal_gap[j];
-            double change = after[j] - given;
-            if (change > most) change = most;
-            if (change < -most) change = -most;
-            s->signal_gap[j] = given + change - after[j];
-        } else if (fabs(s->signal_gap[j]) <= most) {
-            s->signal_gap[j] = 0.0;
-        } else {
-            s->signal_gap[j] -= s->signal_gap[j] > 0.0 ? most : -most;
-        }
+        const double limit = gain > 0.0 ? v->transition_rate_limit * step_s / gain : INFINITY;
+        const double most = in_transition ? limit : fmax(limit, fabs(after[j] - before[j]));
+        const double given = before[j] + s->signal_gap[j];
+        const double change = after[j] - given;
+        if (s->signal_gap[j] == 0.0 && !in_transition) continue;       /* no lag: the network's own signals */
+        s->signal_gap[j] = fabs(change) <= most ? 0.0 : given + (change > 0.0 ? most : -most) - after[j];
     }
 }
 
@@ -326,7 +322,7 @@ fmi3Status model_do_step(Instance *inst, double step_s) {
         if (s->transition_elapsed >= 0.0) advance_transition(v, s, h);
         advance_limb_relock(v, s, h);
     }
-    limit_signal_rate(v, s, signals_before, in_transition || s->transition_elapsed >= 0.0, step_s);
+    limit_signal_rate(v, s, signals_before, in_transition, step_s);  /* a transition starts only at a step's start */
     for (n = 0; n < N_STEP_STATES; n++) {
         if (!isfinite(s->z[n])) {
             shell_log(inst, fmi3Error, "logStatusError", "fmi3DoStep: state %ld is not finite at t = %g s",

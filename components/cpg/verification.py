@@ -290,7 +290,7 @@ def check_fmu_phase_locking(fmu_path: Path) -> Iterator[Check]:
 
 def check_fmu_against_casadi(fmu_path: Path) -> Iterator[Check]:
     params = CpgParameters()
-    step = casadi_functions()["cpg_step"]
+    step, signals = casadi_functions()["cpg_step"], casadi_functions()["cpg_signals"]
     p = numeric_coefficients(params)
     z = numeric_pattern(params)
     worst = 0.0
@@ -300,9 +300,11 @@ def check_fmu_against_casadi(fmu_path: Path) -> Iterator[Check]:
             instance.do_step_to(n * 0.01)
             for _ in range(10):
                 z = np.array(step(z, p, fmu.INTEGRATOR_STEP_S), dtype=float).ravel()
+            q_ref = fmu.MAPPING_OFFSET + fmu.MAPPING_GAIN * np.array(signals(z), dtype=float).ravel()
             worst = max(worst, float(np.max(np.abs(instance.get("x") - z[0:N_NETWORK_STATES:2]))),
-                        float(np.max(np.abs(instance.get("y") - z[1:N_NETWORK_STATES:2]))))
-    yield Check("FMU (generated C) vs CasADi reference, 10 s", f"max |dz| = {worst:.2e}",
+                        float(np.max(np.abs(instance.get("y") - z[1:N_NETWORK_STATES:2]))),
+                        float(np.max(np.abs(instance.get("q_ref") - q_ref))))
+    yield Check("FMU (generated C) vs CasADi reference, 10 s (oscillator states and q_ref)", f"max |dz| = {worst:.2e}",
                 f"<= {TRAJECTORY_TOLERANCE:g}", "same RK4 step, 1 ms", worst <= TRAJECTORY_TOLERANCE,
                 {"max_abs_difference": worst})
 
@@ -416,17 +418,23 @@ def check_fast_transitions(fmu_path: Path) -> Iterator[Check]:
                 {"largest_step_rad": largest})
 
 
+#: After a transition the rate limit's lag closes within a cycle (the signals turn back): checked this long after.
+LAG_CLOSED_S = 2.5
+
+
 def q_ref_steps(fmu_path: Path, start: dict[str, object], changes: dict[str, object], at_s: float = 3.0,
                 duration_s: float = 10.0) -> dict[str, float]:
     """After setting `changes` at `at_s`: q_ref's largest change per 10 ms while a gait transition is under way,
-    and after it (rad), the time it was under way (s), and q_ref's largest difference from an unlimited twin's
-    (transition_rate_limit 1e9) from 1 s after the transition on (rad; 0 once the lag has closed)."""
-    steps = {"during": 0.0, "after": 0.0, "under_way_s": 0.0, "lag_after_rad": 0.0}
+    and after it (rad), by how much a change after it exceeded both the limit and an unlimited twin's change
+    (transition_rate_limit 1e9; rad, <= 0 when neither was exceeded), the time it was under way (s), and q_ref's
+    largest difference from the twin's from LAG_CLOSED_S after the transition on (rad; 0 once the lag has closed)."""
+    steps = {"during": 0.0, "after": 0.0, "under_way_s": 0.0, "lag_after_rad": 0.0, "after_over_rad": 0.0}
     ended_s = None
+    bound = fmu.TRANSITION_RATE_LIMIT_RAD_PER_S * 0.01
     with FmuInstance(fmu_path, "cpg_q_ref_rate") as cpg, FmuInstance(fmu_path, "cpg_q_ref_free") as free:
         cpg.initialize(0.0, dict(start))
         free.initialize(0.0, {**start, "transition_rate_limit": 1e9})
-        previous = cpg.get("q_ref")
+        previous, free_previous = cpg.get("q_ref"), free.get("q_ref")
         for n in range(1, round(duration_s / 0.01) + 1):
             if n == round(at_s / 0.01):
                 for name, value in changes.items():
@@ -434,17 +442,21 @@ def q_ref_steps(fmu_path: Path, start: dict[str, object], changes: dict[str, obj
                     free.set(name, value)
             cpg.do_step_to(n * 0.01)
             free.do_step_to(n * 0.01)
-            q_ref = cpg.get("q_ref")
+            q_ref, free_q_ref = cpg.get("q_ref"), free.get("q_ref")
             if n >= round(at_s / 0.01):
                 key = "during" if cpg.get("in_transition") else "after"
-                steps[key] = max(steps[key], float(np.abs(q_ref - previous).max()))
+                change = np.abs(q_ref - previous)
+                steps[key] = max(steps[key], float(change.max()))
                 steps["under_way_s"] += 0.01 if key == "during" else 0.0
+                if key == "after":          # per joint: no faster than the limit or the unlimited twin
+                    allowed = np.maximum(bound, np.abs(free_q_ref - free_previous))
+                    steps["after_over_rad"] = max(steps["after_over_rad"], float((change - allowed).max()))
                 if key == "after" and steps["under_way_s"] > 0.0:
                     ended_s = n * 0.01 if ended_s is None else ended_s
-                    if n * 0.01 >= ended_s + 1.0:
+                    if n * 0.01 >= ended_s + LAG_CLOSED_S:
                         steps["lag_after_rad"] = max(steps["lag_after_rad"],
-                                                     float(np.abs(q_ref - free.get("q_ref")).max()))
-            previous = q_ref
+                                                     float(np.abs(q_ref - free_q_ref).max()))
+            previous, free_previous = q_ref, free_q_ref
     return steps
 
 
@@ -474,24 +486,24 @@ def check_q_ref_rate_across_the_action_range(fmu_path: Path) -> Iterator[Check]:
     n = len(GAITS)
     pairs = [(a, (a + d) % n) for a in range(n) for d in (1, 2)]
     bound = fmu.TRANSITION_RATE_LIMIT_RAD_PER_S * 0.01
-    during = after_excess = under_way = lag = 0.0
+    during = over = under_way = lag = after = 0.0
     for start in RATE_CHECK_STARTS:
         for a, b in pairs:
-            steps = q_ref_steps(fmu_path, {"gait": a, **start}, {"gait": b})
-            own = steady_q_ref_step(fmu_path, {"gait": b, **start})
+            steps = q_ref_steps(fmu_path, {"gait": a, **start}, {"gait": b}, duration_s=11.0)
             during = max(during, steps["during"])
-            after_excess = max(after_excess, steps["after"] - own)
+            after = max(after, steps["after"])
+            over = max(over, steps["after_over_rad"])
             under_way = max(under_way, steps["under_way_s"])
             lag = max(lag, steps["lag_after_rad"])
     cases = len(RATE_CHECK_STARTS) * len(pairs)
     yield Check(f"q_ref change per 10 ms in gait changes across the action range ({cases} changes)",
-                f"under way at most {during:.4f} rad (the limit binds); after, at most {after_excess:.4f} rad above "
-                f"the new gait's own steady largest change; under way at most {under_way:.2f} s; 1 s after, "
-                f"{lag:.1e} rad from an unlimited twin",
-                f"{0.9 * bound:.4f} to {bound:.4f} rad under way (transition_rate_limit x 10 ms), <= {bound:.4f} "
-                "after, 0 from the twin", "stroke-and-gaits issue, 5",
-                0.9 * bound <= during <= bound * (1 + 1e-9) and after_excess <= bound * (1 + 1e-9) and lag == 0.0,
-                {"during_rad": during, "after_excess_rad": after_excess, "under_way_s": under_way,
+                f"under way at most {during:.4f} rad (the limit binds); after, at most {after:.4f} rad, never more "
+                f"than the limit or an unlimited twin's change (by {max(over, 0.0):.1e}); under way at most "
+                f"{under_way:.2f} s; {LAG_CLOSED_S:g} s after, {lag:.1e} rad from the twin",
+                f"{0.9 * bound:.4f} to {bound:.4f} rad under way (transition_rate_limit x 10 ms); after, within the "
+                "larger of the limit and the twin's; 0 from the twin", "stroke-and-gaits issue, 5",
+                0.9 * bound <= during <= bound * (1 + 1e-9) and over <= 1e-12 and lag == 0.0,
+                {"during_rad": during, "after_rad": after, "after_over_rad": over, "under_way_s": under_way,
                  "lag_after_rad": lag, "cases": cases})
     action_steps = {"mu 0.5 -> 3": largest_q_ref_step(fmu_path, {"mu": 0.5, "phi_hk": 0.0}, {"mu": 3.0}),
                     "phi_hk 90 -> -90 deg": largest_q_ref_step(fmu_path, {"mu": 3.0, "phi_hk": math.pi / 2},

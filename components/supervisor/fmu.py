@@ -76,7 +76,7 @@ def variables() -> tuple[Variable, ...]:
         parameter("line_integral_gain", "rate of the crab-angle estimate per unit offset / lookahead",
                   d.line_integral_gain_per_s, "rad/s"),
         Variable("gait", "Int32", "output", "discrete", "the gait for the CPG (0 tripod, 1 quadruped, 2 wave, 3 mirror quadruped)",
-                 min=0, max=2),
+                 min=0, max=N_GAITS - 1),
         Variable("steer", "Float64", "output", "continuous", "the CPG's steering input (positive turns left)"),
         Variable("mode", "Int32", "output", "discrete", "incline criterion: 0 easy ground, 1 incline, 2 "
                  "stalled; performance: 3 the table's choice, 4 a gait marked after a stall"),

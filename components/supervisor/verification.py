@@ -114,9 +114,10 @@ def distinct_parameters(seed: int = 4) -> SupervisorParameters:
         criterion=INCLINE)
 
 
-#: A table for the performance criterion's branch run, no two entries equal (m/s; tripod, quadruped, wave at
-#: -25, -11, 1, 13, 27 deg): the tripod best on the level, the wave best uphill beyond the margin, the
-#: quadruped best downhill, the quadruped never chosen beyond 27 deg (0 there).
+#: A table for the performance criterion's branch run, no two entries equal (m/s; tripod, quadruped, wave, mirror
+#: quadruped at -25, -11, 1, 13, 27 deg): the tripod best on the level, the wave best uphill beyond the margin, the
+#: quadruped best downhill, the mirror quadruped best beyond -25 deg, the quadruped never chosen beyond 27 deg (0
+#: there).
 DISTINCT_TABLE = (0.061, 0.083, 0.087, 0.035, 0.012,
                   0.079, 0.096, 0.052, 0.029, 0.0,
                   0.047, 0.051, 0.054, 0.044, 0.021,

@@ -195,7 +195,7 @@ def test_limb_relock_brings_a_new_phase_to_the_legs_within_two_cycles(cpg_fmu_pa
     assert bare[-1] > np.radians(45.0)
 
 
-def _transition_steps(cpg_fmu_path: Path, limit: float | None) -> tuple[float, float, np.ndarray]:
+def _transition_steps(cpg_fmu_path: Path, limit: float | None, step_s: float = 0.01) -> tuple[float, float, np.ndarray]:
     """Tripod -> wave at mu 3, phi_hk 0, steer 0.3 at t = 3 s: q_ref's largest change per 10 ms while the
     transition is under way, its largest difference from an unlimited twin's, and that difference at 12 s."""
     parameters = {"mu": 3.0, "phi_hk": 0.0, "steer": 0.3}
@@ -203,12 +203,12 @@ def _transition_steps(cpg_fmu_path: Path, limit: float | None) -> tuple[float, f
         cpg.initialize(0.0, parameters | ({"transition_rate_limit": limit} if limit else {}))
         free.initialize(0.0, parameters | {"transition_rate_limit": 1e9})
         previous, during, lag = cpg.get("q_ref"), 0.0, 0.0
-        for n in range(1, 1201):
-            if n == 300:
+        for n in range(1, round(12.0 / step_s) + 1):
+            if n == round(3.0 / step_s):
                 cpg.set("gait", 2)
                 free.set("gait", 2)
-            cpg.do_step_to(n * 0.01)
-            free.do_step_to(n * 0.01)
+            cpg.do_step_to(n * step_s)
+            free.do_step_to(n * step_s)
             q_ref = cpg.get("q_ref")
             if cpg.get("in_transition"):
                 during = max(during, float(np.abs(q_ref - previous).max()))
@@ -218,14 +218,15 @@ def _transition_steps(cpg_fmu_path: Path, limit: float | None) -> tuple[float, f
         return during, lag, q_ref - free.get("q_ref")
 
 
-@pytest.mark.parametrize("limit", [None, 1.0])
-def test_a_gait_transition_moves_q_ref_at_most_at_the_rate_limit_and_then_meets_the_network(cpg_fmu_path, limit):
+@pytest.mark.parametrize(("limit", "step_s"), [(None, 0.01), (1.0, 0.01), (None, 0.005)])
+def test_a_gait_transition_moves_q_ref_at_most_at_the_rate_limit_and_then_meets_the_network(cpg_fmu_path, limit,
+                                                                                             step_s):
     """At mu 3, phi_hk 0, steer 0.3 the unlimited transition moves q_ref 0.20 rad in 10 ms (stroke-and-gaits
-    issue); limited, at most transition_rate_limit x 10 ms (the default 3.81 rad/s, or 1 rad/s), and the lag left
-    at the end closes (to 0 by 12 s)."""
-    during, lag, final = _transition_steps(cpg_fmu_path, limit)
-    unlimited, _, _ = _transition_steps(cpg_fmu_path, 1e9)
-    bound = (limit or 3.81) * 0.01
+    issue); limited, at most transition_rate_limit x the communication step (the default 3.81 rad/s, or 1 rad/s;
+    10 or 5 ms), and the lag left at the end closes (to 0 by 12 s)."""
+    during, lag, final = _transition_steps(cpg_fmu_path, limit, step_s)
+    unlimited, _, _ = _transition_steps(cpg_fmu_path, 1e9, step_s)
+    bound = (limit or 3.81) * step_s
     assert bound * 0.9 < during <= bound * (1 + 1e-9) < unlimited
     assert lag > 0.05 and np.all(final == 0.0)
 

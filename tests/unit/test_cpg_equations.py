@@ -80,13 +80,13 @@ def test_swing_window_is_zero_in_stance_and_continuous():
 def test_knee_lifts_only_while_the_hip_swings_forward():
     # phi_hk = 90 deg puts the knee's swing window on the hip's forward sweep (README, mapping)
     params = CpgParameters()
-    outputs = casadi_functions()["cpg_outputs"]
+    signals = casadi_functions()["cpg_signals"]
     z = numeric_pattern(params)
     step = casadi_functions()["cpg_step"]
     p = numeric_coefficients(params)
     previous_hip, samples = None, []
     for _ in range(2002):
-        q = np.array(outputs(z, np.zeros(18), np.ones(18)), dtype=float).ravel()
+        q = np.array(signals(z), dtype=float).ravel()
         if previous_hip is not None:
             samples.append((q[0] - previous_hip, q[1]))
         previous_hip = q[0]
@@ -101,3 +101,11 @@ def test_knee_lifts_only_while_the_hip_swings_forward():
 def test_left_and_right_hips_sweep_forward_with_opposite_signs():
     gains = JointMapping().gain_rad
     assert [gains[3 * (leg - 1)] > 0 for leg in range(1, 7)] == [True, True, True, False, False, False]
+
+
+def test_the_transition_rate_limit_is_the_servos_no_load_speed():
+    """components/cpg/fmu.py's default, named for the robot's servo (AX-12A at 7.4 V, components/robot/servo.py)."""
+    from components.cpg.fmu import TRANSITION_RATE_LIMIT_RAD_PER_S
+    from components.robot.servo import ServoParameters
+
+    assert TRANSITION_RATE_LIMIT_RAD_PER_S == round(ServoParameters().no_load_speed_rad_per_s, 2)

@@ -34,7 +34,7 @@ def test_model_description_roundtrip(tmp_path: Path):
     assert by_name["time"].causality == "independent"
     assert [int(d.start) for d in by_name["q_ref"].dimensions] == [18]
     assert by_name["phi_hk"].unit == "rad" and by_name["omega"].unit == "rad/s"
-    assert by_name["gait"].type == "Int32" and by_name["gait"].max == "2"
+    assert by_name["gait"].type == "Int32" and by_name["gait"].max == "3"
     assert {u.variable.name for u in description.outputs} == {"x", "y", "q_ref", "signals", "duty_factor",
                                                              "hip_phase_error", "limb_phase_error", "in_transition"}
 

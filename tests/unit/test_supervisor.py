@@ -204,34 +204,46 @@ def test_the_supervisor_readme_tables_are_the_committed_results():
 
 def test_the_steep_course_reading_holds():
     """The supervisor README's reading of the steep course: with either mapping the performance criterion finishes
-    before every gait alone, with the joint mapping at every stall timing tried and before the incline criterion;
-    the quadruped alone (and, with the Cartesian mapping, the wave alone and the incline criterion) never get up
-    the 28 deg ramp; the supervisor leaves the tripod on the crest for the quadruped and comes back; the tripod's
-    filtered velocity on the crest falls below 0.2 of its expectation with both mappings (the hang the stall rule
-    sees), the joint tripod's crossing is the longer; on the course variants it is never behind the fastest gait
-    alone by 0.1 s or more, and level with the tripod where it did not switch."""
+    before every gait alone, at every stall timing tried and before the incline criterion; the quadruped alone
+    (and, with the Cartesian mapping, the wave alone and the incline criterion) never get up the 28 deg ramp, the
+    joint mirror quadruped alone gets up it and hangs on the crest; with the joint mapping the supervisor is the
+    tripod up to the plateau and takes the mirror quadruped over the crest, with the Cartesian mapping it takes
+    the mirror quadruped up the 28 deg ramp (faster there than the tripod) and the quadruped over the crest; the
+    joint mirror quadruped alone crawls onto the 14 deg entry (over 100 s, under a tenth of its table's 14 deg
+    speed, which was measured entering over a 7 deg lead); the
+    tripod's filtered velocity on the crest falls below 0.2 of its expectation with both mappings (the hang the
+    stall rule sees), the joint tripod's crossing is the longer; on the course variants it is never behind the
+    fastest gait alone by 0.1 s or more, ahead of it on all but one (the joint graded descent, where it never
+    switches and is level with the tripod)."""
     from bench.supervisor_comparison import mapping_table
+    from components.supervisor.criterion import GAIT_NAMES
 
     steep = _steep()
     joint, cartesian = steep["mappings"]["joint"], steep["mappings"]["cartesian"]
-    alone = [f"{g} only" for g in ("tripod", "quadruped", "wave")]
+    alone = [f"{g} only" for g in GAIT_NAMES]
     perf = "supervisor, performance criterion"
-    for runs in (joint, cartesian):
-        assert _finish(runs, perf) < min(_finish(runs, label) for label in alone)
+    switches = {"joint": ["mirror_quadruped", "tripod"],
+                "cartesian": ["mirror_quadruped", "tripod", "quadruped", "tripod"]}
+    for mapping, runs in (("joint", joint), ("cartesian", cartesian)):
+        best_alone = min(_finish(runs, label) for label in alone)
+        supervised = [r["label"] for r in runs if r["label"].startswith(perf)]
+        assert len(supervised) == 9 and all(_finish(runs, label) < best_alone for label in supervised), mapping
+        assert _finish(runs, perf) < _finish(runs, "supervisor, incline criterion (wave on ramps)")
         supervised_run = next(r for r in runs if r["label"] == perf)
-        assert supervised_run["gaits_after"] == ["quadruped", "tripod"]
-        tripod_run = next(r for r in runs if r["label"] == "tripod only")       # the same up to the plateau
-        assert [r["time_s"] for r in supervised_run["regions"][:4]] == \
-            [r["time_s"] for r in tripod_run["regions"][:4]]
-    best_alone = min(_finish(joint, label) for label in alone)
-    supervised = [r["label"] for r in joint if r["label"].startswith(perf)]
-    assert len(supervised) == 9 and all(_finish(joint, label) < best_alone for label in supervised)
-    assert _finish(joint, perf) < _finish(joint, "supervisor, incline criterion (wave on ramps)")
+        assert supervised_run["gaits_after"] == switches[mapping]
+    tripod_run, supervised_run = (next(r for r in joint if r["label"] == label) for label in ("tripod only", perf))
+    assert [r["time_s"] for r in supervised_run["regions"][:4]] == [r["time_s"] for r in tripod_run["regions"][:4]]
+    tripod_run, supervised_run = (next(r for r in cartesian if r["label"] == label) for label in ("tripod only", perf))
+    assert supervised_run["regions"][2]["time_s"] < 0.8 * tripod_run["regions"][2]["time_s"]   # the 28 deg ramp
     never = [(joint, "quadruped only"), (cartesian, "quadruped only"), (cartesian, "wave only"),
              (cartesian, "supervisor, incline criterion (wave on ramps)")]
     for runs, label in never:                              # the 28 deg ramp ends at x = 2.2 m
         run = next(r for r in runs if r["label"] == label)
         assert run["finish_s"] is None and run["distance_m"] < 2.2, label
+    hung = next(r for r in joint if r["label"] == "mirror_quadruped only")   # the plateau ends at x = 3.0 m
+    assert hung["finish_s"] is None and 2.9 < hung["distance_m"] < 3.2
+    entry = hung["regions"][1]                                # the 14 deg entry, straight from the level
+    assert entry["time_s"] > 100.0 and entry["forward_velocity_cm_per_s"] < 0.1 * 100 * mapping_table("joint")[18]
     crest = {}
     for mapping, runs in (("joint", joint), ("cartesian", cartesian)):
         tripod = next(r for r in runs if r["label"] == "tripod only")
@@ -239,7 +251,7 @@ def test_the_steep_course_reading_holds():
         assert tripod["window_min_filtered_velocity_m_per_s"] < 0.2 * level, mapping
         crest[mapping] = tripod["window_s"]
     assert crest["joint"] > 2 * crest["cartesian"]
-    level_after_a_switch, level_without, first = [], [], []
+    level_without, first = [], []
     for name, mappings in steep["variants"].items():
         for mapping, runs in mappings.items():
             fixed = [r["finish_s"] for r in runs[:-1] if r["finish_s"] is not None]
@@ -249,14 +261,11 @@ def test_the_steep_course_reading_holds():
             if supervisor["gait_changes"] == 0:
                 assert supervisor["finish_s"] == pytest.approx(runs[0]["finish_s"], abs=1e-9), (name, mapping)
                 level_without.append((name, mapping))
-            elif difference > -0.1:
-                level_after_a_switch.append((name, mapping))
             else:
+                assert difference < -0.1, (name, mapping)
                 first.append((name, mapping))
-    assert level_after_a_switch == [("plateau 1.1 m", "cartesian")]
-    assert sorted(level_without) == [("descent 16 deg", "cartesian"), ("graded descent", "cartesian"),
-                                     ("graded descent", "joint")]
-    assert len(first) == 2 * len(steep["variants"]) - 4
+    assert level_without == [("graded descent", "joint")]
+    assert len(first) == 2 * len(steep["variants"]) - 1
 
 
 def test_the_expected_table_reading_holds():
@@ -298,6 +307,7 @@ def test_the_expected_table_reading_holds():
     assert slowest == ("up_slope_10deg", "quadruped") and round(shares[slowest], 2) == 0.33
     assert shares[slowest] > p.stall_fraction
     assert round(shares[("up_slope_10deg", "wave")], 2) == 0.48
+    assert round(shares[("up_slope_10deg", "mirror_quadruped")], 2) == 0.35
     assert round(shares[("up_slope_10deg", "tripod")], 2) == 0.62
 
 
@@ -350,7 +360,8 @@ def test_the_line_follower_reading_holds():
     """The supervisor README's reading of bench/results/line_follower.json: the default gains have the smallest
     worst-terrain offset of those tried; the quadruped, metres off with its heading held, stays within 5 cm on
     the level terrains and 11 cm up the slope with the line follower, turned into its crab; the tripod and wave
-    move by under 2 cm either way."""
+    move by under 2 cm either way; the mirror quadruped, which does not crab, stays within 7 cm with its heading
+    held and 3 cm with the line follower, its heading within 3 deg of the line."""
     import json
 
     from bench.supervisor_comparison import LINE_RESULT
@@ -369,35 +380,45 @@ def test_the_line_follower_reading_holds():
             assert cell["held"]["max_late_y_cm"] < 2.0 and cell["line"]["max_late_y_cm"] < 2.0, (terrain, gait)
     for terrain in ("flat", "sand_paper"):
         assert -35.0 < result["table"][terrain]["quadruped"]["line"]["final_yaw_deg"] < -25.0
+    for terrain, cells in result["table"].items():          # the mirror quadruped does not crab
+        mirror = cells["mirror_quadruped"]
+        assert mirror["held"]["max_late_y_cm"] < 7.0 and mirror["line"]["max_late_y_cm"] < 3.0, terrain
+        assert abs(mirror["line"]["final_yaw_deg"]) < 3.0, terrain
 
 
 def test_the_steep_course_substep_reading_holds():
-    """The supervisor README on the sub-step study: with the joint mapping supervisor < wave < tripod at every
-    sub-step, the tripod slower on the 28 deg ramp at each smaller one, the supervisor's lead over the wave
-    shrinking, the wave within 0.1 s; with the Cartesian mapping the tripod and the supervisor fall below 1 ms
-    and nothing finishes there."""
+    """The supervisor README on the sub-step study (1 to 0.125 ms): with the joint mapping supervisor < wave < tripod
+    at every sub-step, the supervisor at least 9 s ahead, but its time spread over 10 % (the tripod's climb of the
+    28 deg ramp varies by more than 30 %, not monotonically), the wave within 1 %, the mirror quadruped alone never
+    finishing; with the Cartesian mapping the tripod falls on the ramp at every sub-step below 1 ms, the supervisor
+    finishes first at every sub-step, its times within 1 % of each other."""
     import json
 
-    from bench.supervisor_comparison import STEEP_SUBSTEP_RESULT
+    from bench.supervisor_comparison import STEEP_SUBSTEP_RESULT, substep_leads
 
-    study = json.loads(STEEP_SUBSTEP_RESULT.read_text())["mappings"]
+    result = json.loads(STEEP_SUBSTEP_RESULT.read_text())
+    study = result["mappings"]
     joint = {k: {r["label"]: r for r in runs} for k, runs in study["joint"].items()}
     steps = list(joint)
-    assert steps == ["1 ms", "0.5 ms", "0.25 ms"]
+    assert steps == ["1 ms", "0.5 ms", "0.25 ms", "0.125 ms"]
     finish = {k: {label: r["finish_s"] for label, r in runs.items()} for k, runs in joint.items()}
+    perf = "supervisor, performance criterion"
     for k in steps:
-        assert finish[k]["supervisor, performance criterion"] < finish[k]["wave only"] < finish[k]["tripod only"]
+        assert finish[k][perf] + 9.0 < finish[k]["wave only"] < finish[k]["tripod only"], k
+        assert finish[k]["mirror_quadruped only"] is None, k
+    supervised = [finish[k][perf] for k in steps]
+    assert max(supervised) / min(supervised) > 1.1
     ramp = [joint[k]["tripod only"]["regions"][2]["time_s"] for k in steps]
-    assert ramp == sorted(ramp) and ramp[0] < ramp[-1]
-    lead = [finish[k]["wave only"] - finish[k]["supervisor, performance criterion"] for k in steps]
-    assert lead == sorted(lead, reverse=True)
+    assert ramp != sorted(ramp) and max(ramp) / min(ramp) > 1.3
     waves = [finish[k]["wave only"] for k in steps]
-    assert max(waves) - min(waves) < 0.1
+    assert max(waves) / min(waves) < 1.01
     cartesian = {k: {r["label"]: r for r in runs} for k, runs in study["cartesian"].items()}
     assert cartesian["1 ms"]["tripod only"]["finish_s"] is not None
-    for k in ("0.5 ms", "0.25 ms"):
-        assert cartesian[k]["tripod only"]["fell"] and cartesian[k]["supervisor, performance criterion"]["fell"]
-        assert all(r["finish_s"] is None for r in cartesian[k].values())
+    assert all(cartesian[k]["tripod only"]["fell"] for k in steps[1:])
+    times = [cartesian[k][perf]["finish_s"] for k in steps]
+    assert None not in times and max(times) / min(times) < 1.01
+    for mapping, by_step in substep_leads(result).items():
+        assert all(s < best for s, best, _ in by_step.values()), mapping
 
 
 def test_the_supervisor_knows_the_cpgs_gaits():
