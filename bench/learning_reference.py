@@ -3,7 +3,8 @@ learner's greedy episode is (the noise-free env, a 200-step episode from the sce
 over its second half; an episode that ends on a safety event scores 0), found by a grid and then a local search
 from the grid's best points; and the CPG default's score beside it.
 
-    python -m bench.learning_reference [TASK ...] [--workers 2]
+    python -m bench.learning_reference [TASK ...] [--workers 2] [--force]   # then the table in learning/README.md
+    python -m bench.learning_reference --table                               # only the table
 
 Two actions (mu, phi_hk): the 6 x 12 grid of `hexapod sweep` (mu 0.5..3 by 0.5, phi_hk by 30 deg), then
 Nelder-Mead (scipy) from its two best points, at most REFINE_EVALUATIONS each. Four actions (the extended task):
@@ -214,14 +215,57 @@ def load_reference(task_name: str) -> dict:
     return json.loads(reference_path(task_name).read_text())
 
 
+README = Path(__file__).resolve().parents[1] / "learning" / "README.md"
+
+
+def _action_text(action: dict[str, float]) -> str:
+    return ", ".join(f"{name.split('.')[-1]} {math.degrees(v):.0f} deg" if name == "cpg.phi_hk"
+                     else f"{name.split('.')[-1]} {v:.2f}" for name, v in action.items())
+
+
+def references_markdown() -> str:
+    """learning/README.md's table of every committed reference: the best fixed action, the CPG default's score
+    and its share, the score of the fixed action of the highest return under today's reward (what a learner is
+    paid for), the search's size."""
+    from learning.config import parse_learning
+
+    lines = ["| task | reference (cm/s) | at | CPG default (cm/s) | default / reference | the reward's best fixed "
+             "action (cm/s) | evaluations |", "|---|---|---|---|---|---|---|"]
+    for name in TASKS:
+        if not reference_path(name).exists():
+            lines.append(f"| {name} | not searched yet | | | | | |")
+            continue
+        r = load_reference(name)
+        reward = dataclasses.asdict(parse_learning(task(name).variant(REFERENCE_SEED)).reward)
+        check_reward(r, reward)
+        paid = score(best_return_at(r, reward["torque_cost"]))
+        lines.append(f"| {name} | {r['reference_cm_per_s']:.2f} | {_action_text(r['best']['action'])} | "
+                     f"{r['default_cm_per_s']:.2f} | {100 * r['default_fraction']:.0f} % | {paid:.2f} | "
+                     f"{r['evaluations']} |")
+    return "\n".join(lines)
+
+
+def write_table() -> None:
+    from components import doc_blocks
+
+    README.write_text(doc_blocks.replace(README.read_text(), "learning", "references", references_markdown()))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("tasks", nargs="*", default=list(TASKS), choices=list(TASKS), metavar="TASK",
+    parser.add_argument("tasks", nargs="*", metavar="TASK",
                         help=f"tasks (default: all: {', '.join(TASKS)})")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--force", action="store_true", help="search again where a result file exists")
+    parser.add_argument("--table", action="store_true", help="only rewrite learning/README.md's table")
     args = parser.parse_args()
-    for name in args.tasks:
+    unknown = [name for name in args.tasks if name not in TASKS]
+    if unknown:                  # (checked here: argparse rejects an empty list against `choices` with nargs="*")
+        parser.error(f"no task {', '.join(unknown)}; the tasks are: {', '.join(TASKS)}")
+    if args.table:
+        write_table()
+        return
+    for name in args.tasks or list(TASKS):
         path = reference_path(name)
         if path.exists() and not args.force:
             print(f"{name}: {path} exists (--force searches again)")
@@ -232,6 +276,7 @@ def main() -> None:
         print(f"{name}: reference {result['reference_cm_per_s']:.2f} cm/s at {result['best']['action']}, default "
               f"{result['default_cm_per_s']:.2f} ({100 * result['default_fraction']:.0f} %), "
               f"{result['evaluations']} evaluations, {result['wall_s']:.0f} s", flush=True)
+    write_table()
 
 
 if __name__ == "__main__":

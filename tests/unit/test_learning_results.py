@@ -275,3 +275,11 @@ def test_the_long_runs_readme_block_is_its_result_file():
     assert [g["block"] for g in run["greedy"]] == list(range(run["evaluate_every_blocks"], run["blocks"] + 1,
                                                               run["evaluate_every_blocks"]))
     assert run["training"][-1]["global_step"] <= run["blocks"] * run["block_steps"]
+
+
+def test_the_readmes_reference_table_is_the_committed_references():
+    from bench import learning_reference
+
+    block = doc_blocks.block(learning_reference.README, "learning", "references")
+    assert block is not None and block.strip() == learning_reference.references_markdown().strip(), \
+        "learning/README.md's references table: run python -m bench.learning_reference --table"
