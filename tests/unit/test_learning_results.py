@@ -90,8 +90,9 @@ def test_the_readmes_reading_of_the_references_holds():
     from bench.learning_reference import best_return_at, load_reference
     from learning.config import RewardConfig
 
-    if not all(reference_path(n).exists() for n in ("sand_paper_omega3.14", "quadruped_slope_omega3.14")):
-        pytest.skip("the references the README reads are not committed")
+    if not all(reference_path(n).exists() for n in ("sand_paper_omega3.14", "quadruped_slope_omega3.14",
+                                                    "flat_omega3.14", "flat_omega6.28", "sand_paper_omega6.28")):
+        pytest.fail("learning/README.md reads references that are not committed")
     sand = load_reference("sand_paper_omega3.14")
     assert round(sand["reference_cm_per_s"], 2) == 8.74 and sand["default_cm_per_s"] == 0.0
     assert sand["default"]["termination"] == "joint torque"
@@ -100,6 +101,13 @@ def test_the_readmes_reading_of_the_references_holds():
     assert round(score(straighter) / slope["reference_cm_per_s"], 2) == 0.68
     assert abs(slope["best"]["lateral_drift_cm"]) > 500                              # metres in 200 s
     assert abs(straighter["lateral_drift_cm"]) < abs(slope["best"]["lateral_drift_cm"]) / 2     # straighter
+    flat = [load_reference(f"flat_omega{omega}") for omega in ("3.14", "6.28")]
+    assert [round(100 * r["default_fraction"]) for r in flat] == [97, 95]
+    fast_sand = load_reference("sand_paper_omega6.28")
+    assert fast_sand["default_cm_per_s"] == 0.0 and fast_sand["default"]["termination"] == "joint torque"
+    paid = best_return_at(fast_sand, RewardConfig().torque_cost)
+    assert round(100 * score(paid) / fast_sand["reference_cm_per_s"]) == 67
+    assert score(best_return_at(sand, RewardConfig().torque_cost)) > 0.99 * sand["reference_cm_per_s"]
 
 
 def _torque_share_after_first_block(task_name: str, learner: str) -> float:
