@@ -91,7 +91,8 @@ def test_the_readmes_reading_of_the_references_holds():
     from learning.config import RewardConfig
 
     if not all(reference_path(n).exists() for n in ("sand_paper_omega3.14", "quadruped_slope_omega3.14",
-                                                    "flat_omega3.14", "flat_omega6.28", "sand_paper_omega6.28")):
+                                                    "flat_omega3.14", "flat_omega6.28", "sand_paper_omega6.28",
+                                                    "quadruped_slope_omega6.28")):
         pytest.fail("learning/README.md reads references that are not committed")
     sand = load_reference("sand_paper_omega3.14")
     assert round(sand["reference_cm_per_s"], 2) == 8.74 and sand["default_cm_per_s"] == 0.0
@@ -108,6 +109,10 @@ def test_the_readmes_reading_of_the_references_holds():
     paid = best_return_at(fast_sand, RewardConfig().torque_cost)
     assert round(100 * score(paid) / fast_sand["reference_cm_per_s"]) == 67
     assert score(best_return_at(sand, RewardConfig().torque_cost)) > 0.99 * sand["reference_cm_per_s"]
+    fast_slope = load_reference("quadruped_slope_omega6.28")
+    assert round(100 * fast_slope["default_fraction"]) == 41
+    assert round(100 * score(best_return_at(fast_slope, RewardConfig().torque_cost))
+                 / fast_slope["reference_cm_per_s"]) == 47
 
 
 def _torque_share_after_first_block(task_name: str, learner: str) -> float:
