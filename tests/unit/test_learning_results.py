@@ -92,7 +92,8 @@ def test_the_readmes_reading_of_the_references_holds():
 
     if not all(reference_path(n).exists() for n in ("sand_paper_omega3.14", "quadruped_slope_omega3.14",
                                                     "flat_omega3.14", "flat_omega6.28", "sand_paper_omega6.28",
-                                                    "quadruped_slope_omega6.28", "soft_sand_omega3.14")):
+                                                    "quadruped_slope_omega6.28", "soft_sand_omega3.14",
+                                                    "soft_sand_omega6.28")):
         pytest.fail("learning/README.md reads references that are not committed")
     sand = load_reference("sand_paper_omega3.14")
     assert round(sand["reference_cm_per_s"], 2) == 8.74 and sand["default_cm_per_s"] == 0.0
@@ -114,7 +115,11 @@ def test_the_readmes_reading_of_the_references_holds():
     soft = load_reference("soft_sand_omega3.14")
     assert round(100 * soft["default_fraction"]) == 57 and round(soft["reference_cm_per_s"], 2) == 7.41
     assert score(best_return_at(soft, RewardConfig().torque_cost)) > 0.99 * soft["reference_cm_per_s"]
-    assert not reference_path("soft_sand_omega6.28").exists(), "the README says soft sand at 6.28 is not searched"
+    fast_soft = load_reference("soft_sand_omega6.28")
+    assert fast_soft["default_cm_per_s"] == 0.0 and fast_soft["default"]["termination"] == "joint torque"
+    assert round(fast_soft["reference_cm_per_s"], 2) == 10.28
+    assert round(100 * score(best_return_at(fast_soft, RewardConfig().torque_cost))
+                 / fast_soft["reference_cm_per_s"]) == 77
     assert round(100 * score(best_return_at(fast_slope, RewardConfig().torque_cost))
                  / fast_slope["reference_cm_per_s"]) == 47
 
