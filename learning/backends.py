@@ -56,15 +56,37 @@ def make_env(scenario: Scenario, worker: int) -> Any:  # noqa: ANN401 - a gymnas
     return HexapodEnv(resolve(scenario), ignore_interrupts=True, worker=worker)
 
 
+def _vector_env_class() -> type:
+    """gymnasium's AsyncVectorEnv re-raising a worker's error as itself. gymnasium raises `type(error)(error)`,
+    which for an error whose constructor takes several arguments (FmuCallError: instance, function, status, ...)
+    is a TypeError that hides the message (resuming a checkpoint of another FMU build showed only that)."""
+    from gymnasium.vector import AsyncVectorEnv
+    from gymnasium.vector.async_vector_env import AsyncState
+
+    class ReraisingAsyncVectorEnv(AsyncVectorEnv):
+        def _raise_if_errors(self, successes: Any) -> None:  # noqa: ANN401 - gymnasium's signature
+            if all(successes):
+                return
+            errors = [self.error_queue.get() for _ in range(self.num_envs - sum(successes))]
+            for index, _, _, _ in errors:             # as gymnasium does: the failed workers are shut down
+                self.parent_pipes[index].close()
+                self.parent_pipes[index] = None
+            self._state = AsyncState.DEFAULT
+            _, kind, value, _ = errors[-1]
+            raise value if isinstance(value, BaseException) else kind(value)
+
+    return ReraisingAsyncVectorEnv
+
+
 class LocalRollouts:
     """K worker processes on this machine (gymnasium AsyncVectorEnv, autoreset in the same step)."""
 
     def __init__(self, env_fns: list[Callable[[], Any]]) -> None:
-        from gymnasium.vector import AsyncVectorEnv, AutoresetMode
+        from gymnasium.vector import AutoresetMode
 
         with children_start_deaf():     # each worker lifts the block once its own handlers are set (HexapodEnv)
-            self.envs = AsyncVectorEnv(env_fns, autoreset_mode=AutoresetMode.SAME_STEP,
-                                       context=process_start_method())
+            self.envs = _vector_env_class()(env_fns, autoreset_mode=AutoresetMode.SAME_STEP,
+                                            context=process_start_method())
         self.n = len(env_fns)
         self.n_actions = int(np.prod(self.envs.single_action_space.shape))
 
