@@ -241,6 +241,14 @@ static void limit_signal_rate(const ModelVariables *v, ModelInternal *s, const d
     }
 }
 
+/* Whether the signals given out still lag the network's (after a transition). */
+static int lagging(const ModelInternal *s) {
+    int j;
+    for (j = 0; j < N_JOINTS; j++)
+        if (s->signal_gap[j] != 0.0) return 1;
+    return 0;
+}
+
 fmi3Status model_update_outputs(Instance *inst) {
     ModelVariables *v = &inst->data.var;
     ModelInternal *s = &inst->data.internal;
@@ -305,11 +313,12 @@ fmi3Status model_do_step(Instance *inst, double step_s) {
     ModelInternal *s = &inst->data.internal;
     long n, i, n_sub;
     double h, z_next[N_STEP_STATES], signals_before[N_JOINTS];
-    int in_transition;
+    int in_transition, limiting;
     if (check_parameters(inst, "fmi3DoStep") != fmi3OK) return fmi3Error;
     if (v->gait != s->gait_now) start_transition(inst);
     in_transition = s->transition_elapsed >= 0.0;
-    network_signals(s->z, signals_before);
+    limiting = in_transition || lagging(s);   /* otherwise the outputs are the network's: nothing to compute */
+    if (limiting) network_signals(s->z, signals_before);
     n_sub = (long)ceil(step_s / v->integrator_step - 1e-9);
     if (n_sub < 1) n_sub = 1;
     h = step_s / (double)n_sub;
@@ -322,7 +331,7 @@ fmi3Status model_do_step(Instance *inst, double step_s) {
         if (s->transition_elapsed >= 0.0) advance_transition(v, s, h);
         advance_limb_relock(v, s, h);
     }
-    limit_signal_rate(v, s, signals_before, in_transition, step_s);  /* a transition starts only at a step's start */
+    if (limiting) limit_signal_rate(v, s, signals_before, in_transition, step_s);  /* transitions start at a step's start */
     for (n = 0; n < N_STEP_STATES; n++) {
         if (!isfinite(s->z[n])) {
             shell_log(inst, fmi3Error, "logStatusError", "fmi3DoStep: state %ld is not finite at t = %g s",
