@@ -314,8 +314,14 @@ def steep_substep() -> dict[str, object]:
             "stop_s": STEEP_STOP_S, "mappings": results}
 
 
+def _column_labels(nested: dict[str, dict[str, list[dict]]]) -> list[str]:
+    """The short labels of the runs of the first entry of a two-level result (the tables' columns)."""
+    first = next(iter(next(iter(nested.values())).values()))
+    return [r["label"].split(",")[0] for r in first]
+
+
 def substep_markdown(result: dict) -> str:
-    labels = [r["label"].split(",")[0] for r in next(iter(next(iter(result["mappings"].values())).values()))]
+    labels = _column_labels(result["mappings"])
     lines = ["| mapping | sub-step | " + " | ".join(labels) + " | the tripod's time on the 28 deg ramp |",
              "|---|---|" + "---|" * (len(labels) + 1)]
     for mapping, steps in result["mappings"].items():
@@ -543,7 +549,7 @@ def substep_sentence(substep: dict) -> str:
 
 def variants_markdown(result: dict) -> str:
     """The course variants' table: time to each one's finish line, per mapping."""
-    labels = [r["label"].split(",")[0] for r in next(iter(next(iter(result["variants"].values())).values()))]
+    labels = _column_labels(result["variants"])
     lines = ["| course | mapping | finish line | " + " | ".join(labels) + " |", "|---|---|---|" + "---|" * len(labels)]
     for name, mappings in result["variants"].items():
         for mapping, runs in mappings.items():
